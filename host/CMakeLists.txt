@@ -1,0 +1,13 @@
+# SPDX-License-Identifier: Apache-2.0
+add_library(cdli_cantool STATIC
+  tools/busload.cpp
+  tools/candump.cpp
+  tools/protocol_doc.cpp
+)
+target_include_directories(cdli_cantool PUBLIC tools)
+target_link_libraries(cdli_cantool PUBLIC cdli_common)
+cdli_host(cdli_cantool)
+
+add_executable(cdli-can tools/cdli_can.cpp)
+target_link_libraries(cdli-can PRIVATE cdli_cantool cdli_canport)
+cdli_host(cdli-can)
