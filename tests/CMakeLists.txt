@@ -1,0 +1,5 @@
+# SPDX-License-Identifier: Apache-2.0
+include(GoogleTest)
+add_subdirectory(common)
+add_subdirectory(tools)
+add_subdirectory(can)
