@@ -7,9 +7,13 @@ set(CDLI_FREESTANDING_FLAGS -fno-exceptions -fno-rtti -fno-threadsafe-statics)
 
 add_compile_options(${CDLI_WARNINGS})
 
-if(CDLI_SANITIZE)
+if(CDLI_SANITIZE OR CDLI_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(CDLI_FUZZ)
+  # Coverage instrumentation for every library the fuzz target links.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Firmware-side code: C++17, no exceptions, no RTTI.

@@ -1,4 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
+add_library(cdli_plot STATIC util/plot.cpp)
+target_include_directories(cdli_plot PUBLIC util)
+cdli_host(cdli_plot)
+
 add_library(cdli_cantool STATIC
   tools/busload.cpp
   tools/candump.cpp
@@ -9,5 +13,5 @@ target_link_libraries(cdli_cantool PUBLIC cdli_common)
 cdli_host(cdli_cantool)
 
 add_executable(cdli-can tools/cdli_can.cpp)
-target_link_libraries(cdli-can PRIVATE cdli_cantool cdli_canport)
+target_link_libraries(cdli-can PRIVATE cdli_cantool cdli_canport cdli_plot)
 cdli_host(cdli-can)

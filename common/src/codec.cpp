@@ -197,6 +197,10 @@ CodecResult decode_values(const MessageSpec& m, const can::Frame& in, std::uint1
   return decode_impl(m, in, epoch, values, n, true);
 }
 
+std::uint16_t e2e_crc(const MessageSpec& m, const can::Frame& f, std::uint16_t epoch) {
+  return frame_crc(m, f, epoch);
+}
+
 CodecResult decode_values_unchecked(const MessageSpec& m, const can::Frame& in, double* values, std::size_t n) {
   return decode_impl(m, in, 0U, values, n, false);
 }

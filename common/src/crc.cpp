@@ -9,12 +9,11 @@ struct CrcTable {
   std::uint16_t v[256]{};
   constexpr CrcTable() {
     for (std::uint32_t i = 0U; i < 256U; ++i) {
-      auto c = static_cast<std::uint16_t>(i << 8U);
+      std::uint32_t c = i << 8U;
       for (std::uint32_t b = 0U; b < 8U; ++b) {
-        c = ((c & 0x8000U) != 0U) ? static_cast<std::uint16_t>((c << 1U) ^ 0x1021U)
-                                  : static_cast<std::uint16_t>(c << 1U);
+        c = ((c & 0x8000U) != 0U) ? ((c << 1U) ^ 0x1021U) : (c << 1U);
       }
-      v[i] = c;
+      v[i] = static_cast<std::uint16_t>(c & 0xFFFFU);
     }
   }
 };
@@ -24,8 +23,8 @@ constexpr CrcTable kTable{};
 
 std::uint16_t crc16_ccitt_false(const std::uint8_t* data, std::size_t len, std::uint16_t crc) {
   for (std::size_t i = 0U; i < len; ++i) {
-    const auto idx = static_cast<std::uint8_t>((crc >> 8U) ^ data[i]);
-    crc = static_cast<std::uint16_t>((crc << 8U) ^ kTable.v[idx]);
+    const std::uint32_t idx = ((static_cast<std::uint32_t>(crc) >> 8U) ^ data[i]) & 0xFFU;
+    crc = static_cast<std::uint16_t>(((static_cast<std::uint32_t>(crc) << 8U) ^ kTable.v[idx]) & 0xFFFFU);
   }
   return crc;
 }

@@ -18,6 +18,7 @@
 #include "can/can_backends.hpp"
 #include "candump.hpp"
 #include "cdli/protocol/protocol.hpp"
+#include "plot.hpp"
 #include "protocol_doc.hpp"
 
 namespace {
@@ -31,7 +32,7 @@ void on_signal(int) { g_stop = 1; }
 int usage() {
   std::fputs(
       "usage: cdli-can <command> [args]\n"
-      "  busload                 worst-case load of every bus layout; the chosen one in detail\n"
+      "  busload [--png FILE]    worst-case load of every bus layout; the chosen one in detail\n"
       "  table                   the message table (ID, name, DLC, rate)\n"
       "  gen-doc | gen-dbc       docs/protocol.md | docs/cdli.dbc, generated from the table\n"
       "  decode [FILE]           candump log (stdin by default) -> every field, named, with units\n"
@@ -268,6 +269,33 @@ int cmd_send(int argc, char** argv) {
   return (failed == 0U) ? 0 : 1;
 }
 
+// One bar per bus of every layout, the 60 % budget as a line.
+std::string plot_busload(const std::string& path) {
+  util::Plot p;
+  p.title = "Worst-case CAN FD bus load per platform bus (1 / 5 Mbit/s)";
+  p.ylabel = "load [%]";
+  util::Series within{"within budget", {}, {}, "boxes fill solid 0.6 lc rgb '#2a9d4a'"};
+  util::Series over{"over budget", {}, {}, "boxes fill solid 0.6 lc rgb '#d62828'"};
+  std::string xtics = "set xtics rotate by -30 (";
+  double x = 0.0;
+  for (const auto& l : tools::kLayouts) {
+    for (const auto& b : tools::bus_loads(l)) {
+      auto& s = (b.load <= tools::kMaxBusLoad) ? within : over;
+      s.x.push_back(x);
+      s.y.push_back(b.load * 100.0);
+      char t[96];
+      (void)std::snprintf(t, sizeof(t), "%s\"%s: %s\" %.0f", (x > 0.0) ? ", " : "", l.name, b.bus.c_str(), x);
+      xtics += t;
+      x += 1.0;
+    }
+  }
+  p.series = {within, over};
+  p.extra = {xtics + ")", "set boxwidth 0.7", "set yrange [0:110]", "set xrange [-0.7:" + std::to_string(x - 0.3) + "]",
+             "set arrow from -0.7,60 to " + std::to_string(x - 0.3) + ",60 nohead dt 2 lw 2 lc rgb 'red'",
+             "set label '60 % budget' at " + std::to_string(x - 1.6) + ",63"};
+  return util::render_png(p, path);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -277,6 +305,14 @@ int main(int argc, char** argv) {
   const std::string_view cmd(argv[1]);
   if (cmd == "busload") {
     std::fputs(tools::busload_report().c_str(), stdout);
+    if ((argc >= 4) && (std::string_view(argv[2]) == "--png")) {
+      const std::string err = plot_busload(argv[3]);
+      if (!err.empty()) {
+        std::fprintf(stderr, "cdli-can busload: %s\n", err.c_str());
+        return 1;
+      }
+      std::printf("\nwrote %s\n", argv[3]);
+    }
     return (tools::max_load(tools::bus_loads(tools::kShippedLayout)) <= tools::kMaxBusLoad) ? 0 : 1;
   }
   if (cmd == "table") return cmd_table();

@@ -271,6 +271,8 @@ struct Classified {
 // The same without the CRC check: for diagnostics tools that have not seen the epoch yet.
 [[nodiscard]] CodecResult decode_values_unchecked(const MessageSpec& m, const can::Frame& in, double* values,
                                                   std::size_t n);
+// The E2E CRC a frame of `m` must carry (see docs/protocol.md); for tools and fuzzing.
+[[nodiscard]] std::uint16_t e2e_crc(const MessageSpec& m, const can::Frame& f, std::uint16_t epoch);
 // The raw sender slot of a frame (0 when the message has none), read before decoding so a
 // receiver can pick that sender's epoch.
 [[nodiscard]] std::uint8_t peek_sender(const MessageSpec& m, const can::Frame& in);

@@ -1,0 +1,420 @@
+// SPDX-License-Identifier: Apache-2.0
+// SocketCAN frame semantics over loopback UDP multicast, for machines whose kernel has no
+// CAN (containers, CI). Every node of a bus joins one multicast group on 127.0.0.1; every
+// node sees every frame except its own, as on a SocketCAN bus without recv_own_msgs.
+//
+// Wire format: each datagram is exactly one Linux struct canfd_frame (72 bytes) in host
+// byte order (the datagrams never leave the host, see TTL 0 below):
+//   can_id  11-bit identifier; EFF/RTR/ERR bits must be clear
+//   len     payload length: 0..8 classic, a valid FD length for FD frames
+//   flags   0x04 CANFD_FDF = FD frame (absent = classic), 0x01 CANFD_BRS, 0x02 CANFD_ESI;
+//           no other bit may be set
+//   data    len bytes of payload, the rest zero
+// FD-ness is carried by CANFD_FDF (the kernel's own value, defined here when the headers
+// predate it) rather than by the datagram size, so one fixed size serves both formats.
+// Anything else (wrong size, unknown bits, invalid length/flags) is counted in rx_invalid.
+//
+// Threading: one port is used by one thread at a time; different ports of the same bus are
+// independent sockets and may live in different threads.
+// Allocation: only in open_udp_bus(); send()/receive() are a single syscall each (plus
+// one more per datagram receive() drops).
+
+#include <arpa/inet.h>
+#include <linux/can.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/uio.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "can/can_backends.hpp"
+
+namespace cdli::can {
+namespace {
+
+#ifdef CANFD_FDF
+static_assert(CANFD_FDF == 0x04, "the wire format uses the kernel's CANFD_FDF value");
+constexpr std::uint8_t kWireFdf = CANFD_FDF;
+#else
+constexpr std::uint8_t kWireFdf = 0x04U;  // value of CANFD_FDF since Linux 5.14
+#endif
+constexpr std::uint8_t kWireBrs = CANFD_BRS;
+constexpr std::uint8_t kWireEsi = CANFD_ESI;
+constexpr std::uint8_t kWireKnownFlags = kWireFdf | kWireBrs | kWireEsi;
+constexpr canid_t kIdFlagBits = CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG;
+
+static_assert(sizeof(canfd_frame) == 72U, "one datagram is one 72-byte struct canfd_frame");
+
+// 4 MiB (the kernel doubles it for bookkeeping) holds about 10000 of these datagrams: a
+// receiver of 9 frames per ms may stall for about a second without losing one.
+constexpr int kRcvBufBytes = 4 * 1024 * 1024;
+
+constexpr std::uint32_t kLoopbackHost = INADDR_LOOPBACK;  // 127.0.0.1, host order
+
+void close_fd(int fd) {
+  if (fd >= 0) {
+    if (::close(fd) != 0) {
+      // Linux releases the descriptor even when close() reports an error; nothing to undo.
+    }
+  }
+}
+
+class Fd {
+ public:
+  explicit Fd(int fd) : fd_(fd) {}
+  ~Fd() { close_fd(fd_); }
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  Fd(Fd&&) = delete;
+  Fd& operator=(Fd&&) = delete;
+  [[nodiscard]] int get() const { return fd_; }
+  [[nodiscard]] bool ok() const { return fd_ >= 0; }
+  [[nodiscard]] int release() { return std::exchange(fd_, -1); }
+
+ private:
+  int fd_;
+};
+
+void encode(const Frame& f, canfd_frame& cf) {
+  std::memset(&cf, 0, sizeof(cf));
+  cf.can_id = f.id;
+  cf.len = f.len;
+  std::uint8_t flags = 0U;
+  if (f.is_fd()) {
+    flags = static_cast<std::uint8_t>(flags | kWireFdf);
+  }
+  if ((f.flags & kFlagBrs) != 0U) {
+    flags = static_cast<std::uint8_t>(flags | kWireBrs);
+  }
+  if ((f.flags & kFlagEsi) != 0U) {
+    flags = static_cast<std::uint8_t>(flags | kWireEsi);
+  }
+  cf.flags = flags;
+  std::memcpy(cf.data, f.data, f.len);
+}
+
+[[nodiscard]] bool decode(const canfd_frame& cf, Frame& f) {
+  if ((cf.can_id & kIdFlagBits) != 0U) {
+    return false;  // extended, remote and error frames are not part of this bus
+  }
+  if ((cf.flags & static_cast<std::uint8_t>(~kWireKnownFlags)) != 0U) {
+    return false;
+  }
+  if (cf.len > kMaxFdLen) {
+    return false;
+  }
+  f.id = cf.can_id;
+  f.len = cf.len;
+  std::uint8_t flags = kFlagNone;
+  if ((cf.flags & kWireFdf) != 0U) {
+    flags = static_cast<std::uint8_t>(flags | kFlagFd);
+  }
+  if ((cf.flags & kWireBrs) != 0U) {
+    flags = static_cast<std::uint8_t>(flags | kFlagBrs);
+  }
+  if ((cf.flags & kWireEsi) != 0U) {
+    flags = static_cast<std::uint8_t>(flags | kFlagEsi);
+  }
+  f.flags = flags;
+  std::memcpy(f.data, cf.data, cf.len);
+  std::memset(f.data + cf.len, 0, kMaxFdLen - cf.len);
+  return is_valid_frame(f);
+}
+
+class UdpPort final : public CanPort {
+ public:
+  UdpPort(int rx_fd, int tx_fd, const sockaddr_in& group, const sockaddr_in& self, std::string port_name)
+      : rx_fd_(rx_fd), tx_fd_(tx_fd), group_(group), self_(self), name_(std::move(port_name)) {}
+
+  ~UdpPort() override {
+    close_fd(rx_fd_);
+    close_fd(tx_fd_);
+  }
+
+  UdpPort(const UdpPort&) = delete;
+  UdpPort& operator=(const UdpPort&) = delete;
+  UdpPort(UdpPort&&) = delete;
+  UdpPort& operator=(UdpPort&&) = delete;
+
+  [[nodiscard]] PortStatus send(const Frame& frame) override {
+    if (!is_valid_frame(frame)) {
+      ++counters_.tx_invalid;
+      return PortStatus::kInvalidFrame;
+    }
+    canfd_frame cf;
+    encode(frame, cf);
+    for (;;) {
+      const ssize_t n = ::sendto(tx_fd_, &cf, sizeof(cf), MSG_DONTWAIT | MSG_NOSIGNAL,
+                                 reinterpret_cast<const sockaddr*>(&group_), sizeof(group_));
+      if (n == static_cast<ssize_t>(sizeof(cf))) {
+        ++counters_.tx_frames;
+        return PortStatus::kOk;
+      }
+      if (n >= 0) {
+        ++counters_.io_errors;  // a datagram socket never sends part of a datagram
+        return PortStatus::kIoError;
+      }
+      const int err = errno;
+      if (err == EINTR) {
+        continue;
+      }
+      if ((err == EAGAIN) || (err == EWOULDBLOCK) || (err == ENOBUFS)) {
+        ++counters_.tx_would_block;
+        return PortStatus::kWouldBlock;
+      }
+      ++counters_.io_errors;
+      return PortStatus::kIoError;
+    }
+  }
+
+  [[nodiscard]] PortStatus receive(Frame& frame) override {
+    // Loops only over datagrams it drops (own, invalid, filtered); stops when the socket
+    // queue is empty, so it never blocks.
+    for (;;) {
+      canfd_frame cf;
+      sockaddr_in src{};
+      iovec iov{&cf, sizeof(cf)};
+      alignas(cmsghdr) unsigned char control[CMSG_SPACE(sizeof(std::uint32_t))];
+      msghdr msg{};
+      msg.msg_name = &src;
+      msg.msg_namelen = sizeof(src);
+      msg.msg_iov = &iov;
+      msg.msg_iovlen = 1U;
+      msg.msg_control = control;
+      msg.msg_controllen = sizeof(control);
+      // MSG_TRUNC makes recvmsg return the real datagram size, so oversized ones are seen.
+      const ssize_t n = ::recvmsg(rx_fd_, &msg, MSG_DONTWAIT | MSG_TRUNC);
+      if (n < 0) {
+        const int err = errno;
+        if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
+          return PortStatus::kWouldBlock;
+        }
+        if (err == EINTR) {
+          continue;
+        }
+        ++counters_.io_errors;
+        return PortStatus::kIoError;
+      }
+      account_drops(msg);
+      const socklen_t src_len = msg.msg_namelen;
+      const bool from_ipv4 = (src_len >= sizeof(src)) && (src.sin_family == AF_INET);
+      if (from_ipv4 && (src.sin_addr.s_addr == self_.sin_addr.s_addr) && (src.sin_port == self_.sin_port)) {
+        continue;  // our own frame, looped back by the group
+      }
+      // Only loopback senders belong to this bus (TTL 0); anything else is foreign.
+      const bool from_loopback = from_ipv4 && ((ntohl(src.sin_addr.s_addr) >> 24U) == 127U);
+      if (!from_loopback || (n != static_cast<ssize_t>(sizeof(cf)))) {
+        ++counters_.rx_invalid;
+        continue;
+      }
+      Frame f;
+      if (!decode(cf, f)) {
+        ++counters_.rx_invalid;
+        continue;
+      }
+      if (!filters_accept(filters_, n_filters_, f.id)) {
+        ++counters_.rx_filtered;
+        continue;
+      }
+      frame = f;
+      ++counters_.rx_frames;
+      return PortStatus::kOk;
+    }
+  }
+
+  [[nodiscard]] PortStatus set_filters(const Filter* filters, std::size_t n) override {
+    if (n > kMaxFilters) {
+      return PortStatus::kTooManyFilters;
+    }
+    if ((n > 0U) && (filters == nullptr)) {
+      // The interface has no "invalid argument" status; this is the closest refusal.
+      return PortStatus::kInvalidFrame;
+    }
+    for (std::size_t i = 0U; i < n; ++i) {
+      filters_[i] = filters[i];
+    }
+    n_filters_ = n;
+    return PortStatus::kOk;
+  }
+
+  // No arbitration or error confinement over UDP: the bus is always error-active.
+  [[nodiscard]] BusState bus_state() const override { return BusState::kErrorActive; }
+  [[nodiscard]] const PortCounters& counters() const override { return counters_; }
+  [[nodiscard]] const char* name() const override { return name_.c_str(); }
+
+ private:
+  // SO_RXQ_OVFL attaches the socket's cumulative drop count (datagrams the kernel
+  // discarded because the receive queue was full) to each datagram; the increase since the
+  // last one is what this port lost to overflow.
+  // Drops become visible with the next datagram that is queued after them.
+  void account_drops(msghdr& msg) {
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+      if ((c->cmsg_level == SOL_SOCKET) && (c->cmsg_type == SO_RXQ_OVFL) &&
+          (c->cmsg_len >= CMSG_LEN(sizeof(std::uint32_t)))) {
+        std::uint32_t drops = 0U;
+        std::memcpy(&drops, CMSG_DATA(c), sizeof(drops));
+        counters_.rx_overflow += static_cast<std::uint32_t>(drops - last_drops_);  // wraps like the kernel's
+        last_drops_ = drops;
+      }
+    }
+  }
+
+  int rx_fd_;
+  int tx_fd_;
+  sockaddr_in group_;
+  sockaddr_in self_;  // the send socket's local address: source of our own datagrams
+  std::string name_;
+  Filter filters_[kMaxFilters]{};
+  std::size_t n_filters_{0U};
+  std::uint32_t last_drops_{0U};
+  PortCounters counters_{};
+};
+
+OpenResult fail(const std::string& where, std::string_view what, std::string_view hint = {}) {
+  OpenResult r;
+  r.error = where;
+  r.error += ": ";
+  r.error.append(what);
+  if (!hint.empty()) {
+    r.error += " (";
+    r.error.append(hint);
+    r.error += ")";
+  }
+  return r;
+}
+
+OpenResult fail_errno(const std::string& where, std::string_view what, int err, std::string_view hint = {}) {
+  std::string text(what);
+  text += ": ";
+  text += std::strerror(err);
+  return fail(where, text, hint);
+}
+
+template <typename T>
+[[nodiscard]] bool set_opt(int fd, int level, int name, const T& value) {
+  return ::setsockopt(fd, level, name, &value, sizeof(value)) == 0;
+}
+
+}  // namespace
+
+OpenResult open_udp_bus(std::string_view group, std::uint16_t port) {
+  std::string where = "udp bus ";
+  where.append(group);
+  where += ":";
+  where += std::to_string(port);
+
+  const std::string group_text(group);
+  in_addr group_addr{};
+  if (::inet_pton(AF_INET, group_text.c_str(), &group_addr) != 1) {
+    return fail(where, "group \"" + group_text + "\" is not an IPv4 address",
+                "use a multicast group in 224.0.0.0/4, e.g. 239.255.0.1");
+  }
+  if (!IN_MULTICAST(ntohl(group_addr.s_addr))) {
+    return fail(where, "group " + group_text + " is not an IPv4 multicast address",
+                "use a multicast group in 224.0.0.0/4, e.g. 239.255.0.1");
+  }
+  if (port == 0U) {
+    return fail(where, "port 0 is not a bus port", "use a fixed port in 1..65535, e.g. 47000");
+  }
+
+  sockaddr_in group_sa{};
+  group_sa.sin_family = AF_INET;
+  group_sa.sin_addr = group_addr;
+  group_sa.sin_port = htons(port);
+
+  in_addr loopback{};
+  loopback.s_addr = htonl(kLoopbackHost);
+
+  // Receive socket: every node binds the same group:port, so SO_REUSEPORT is what lets
+  // them coexist; multicast datagrams are delivered to each of them, not load-balanced.
+  Fd rx(::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  if (!rx.ok()) {
+    return fail_errno(where, "socket (receive)", errno);
+  }
+  const int one = 1;
+  if (!set_opt(rx.get(), SOL_SOCKET, SO_REUSEADDR, one)) {
+    return fail_errno(where, "setsockopt SO_REUSEADDR", errno);
+  }
+  if (!set_opt(rx.get(), SOL_SOCKET, SO_REUSEPORT, one)) {
+    return fail_errno(where, "setsockopt SO_REUSEPORT", errno);
+  }
+  // SO_RCVBUFFORCE ignores net.core.rmem_max but needs CAP_NET_ADMIN; without it the
+  // plain option is capped at rmem_max, and failing both only leaves the default size.
+  if (!set_opt(rx.get(), SOL_SOCKET, SO_RCVBUFFORCE, kRcvBufBytes)) {
+    if (!set_opt(rx.get(), SOL_SOCKET, SO_RCVBUF, kRcvBufBytes)) {
+      // Silent by design: a smaller buffer still works, it only tolerates shorter stalls.
+    }
+  }
+  if (!set_opt(rx.get(), SOL_SOCKET, SO_RXQ_OVFL, one)) {
+    return fail_errno(where, "setsockopt SO_RXQ_OVFL (needed to count receive overflow)", errno);
+  }
+  // Binding the group address (not INADDR_ANY) keeps out unicast and other groups' traffic
+  // sent to the same port.
+  if (::bind(rx.get(), reinterpret_cast<const sockaddr*>(&group_sa), sizeof(group_sa)) != 0) {
+    const int err = errno;
+    return fail_errno(where, "bind receive socket to " + group_text + ":" + std::to_string(port), err,
+                      err == EADDRINUSE ? "another program holds the port without SO_REUSEPORT" : "");
+  }
+  ip_mreq mreq{};
+  mreq.imr_multiaddr = group_addr;
+  mreq.imr_interface = loopback;
+  if (!set_opt(rx.get(), IPPROTO_IP, IP_ADD_MEMBERSHIP, mreq)) {
+    const int err = errno;
+    return fail_errno(where, "join group " + group_text + " on 127.0.0.1 (IP_ADD_MEMBERSHIP)", err,
+                      "is the loopback interface up?");
+  }
+
+  // Send socket: separate, so its ephemeral source port identifies our own datagrams.
+  Fd tx(::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  if (!tx.ok()) {
+    return fail_errno(where, "socket (send)", errno);
+  }
+  if (!set_opt(tx.get(), IPPROTO_IP, IP_MULTICAST_IF, loopback)) {
+    return fail_errno(where, "setsockopt IP_MULTICAST_IF 127.0.0.1", errno);
+  }
+  // TTL 0: the datagram is looped back locally and never transmitted, so no frame of a
+  // simulated bus can leave the host whatever the routing table says.
+  const int ttl = 0;
+  if (!set_opt(tx.get(), IPPROTO_IP, IP_MULTICAST_TTL, ttl)) {
+    return fail_errno(where, "setsockopt IP_MULTICAST_TTL 0", errno);
+  }
+  if (!set_opt(tx.get(), IPPROTO_IP, IP_MULTICAST_LOOP, one)) {
+    return fail_errno(where, "setsockopt IP_MULTICAST_LOOP 1", errno);
+  }
+  sockaddr_in self{};
+  self.sin_family = AF_INET;
+  self.sin_addr = loopback;
+  self.sin_port = 0U;
+  if (::bind(tx.get(), reinterpret_cast<const sockaddr*>(&self), sizeof(self)) != 0) {
+    return fail_errno(where, "bind send socket to 127.0.0.1", errno);
+  }
+  socklen_t self_len = sizeof(self);
+  if (::getsockname(tx.get(), reinterpret_cast<sockaddr*>(&self), &self_len) != 0) {
+    return fail_errno(where, "getsockname (send socket)", errno);
+  }
+  if ((self_len != sizeof(self)) || (self.sin_family != AF_INET) || (self.sin_port == 0U)) {
+    return fail(where, "send socket has no IPv4 source address after bind");
+  }
+
+  std::string port_name = "udp:";
+  port_name.append(group);
+  port_name += ":";
+  port_name += std::to_string(port);
+
+  OpenResult result;
+  result.port = std::make_unique<UdpPort>(rx.get(), tx.get(), group_sa, self, std::move(port_name));
+  // Ownership of both descriptors moved into the port.
+  static_cast<void>(rx.release());
+  static_cast<void>(tx.release());
+  return result;
+}
+
+}  // namespace cdli::can

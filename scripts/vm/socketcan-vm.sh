@@ -1,0 +1,238 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# Runs the SocketCAN backend tests inside a throwaway VM, because the host kernel has no CAN
+# at all (no AF_CAN, no vcan). The VM is Debian's own kernel under QEMU/TCG with a tiny
+# initramfs: busybox, the test binary with its shared libraries, and the CAN modules.
+#
+#   scripts/vm/socketcan-vm.sh <build-dir>     runs <build-dir>/tests/can/test_socketcan
+#   scripts/vm/socketcan-vm.sh <path/to/test_socketcan>
+#
+# Environment:
+#   CDLI_VM_TEST_BIN   the test binary (overrides the argument's lookup)
+#   CDLI_VM_WORKDIR    where the initramfs and console.log go (default <build-dir>/vm, or
+#                      <binary's dir>/vm when given a binary)
+#   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 300)
+#   CDLI_VM_TEST_ARGS  extra arguments for the test binary (e.g. --gtest_filter=SocketCan.*)
+#   CDLI_VM_KERNEL     a /boot/vmlinuz-<ver> to use instead of the newest one with CAN modules
+#
+# Exit status: the tests' own; 124 when the VM timed out; 1 when the result marker is missing.
+# In the VM: vcan0 (up, mtu 72), vcan1 (up, mtu 16, classic only), vcan2 (down).
+# Missing qemu-system-x86, linux-image-amd64 or busybox-static are apt-get installed (sudo
+# when not root). Typical run under TCG: ~5.5 s to boot, ~6.5 s in all.
+set -euo pipefail
+
+readonly MARKER_BOOTED="CDLI-VM-BOOTED"
+readonly MARKER_RESULT="CDLI-VM-RESULT"
+readonly CAN_MODULES=(can can-raw can-dev vcan)  # insmod order: dependencies first
+
+die() { echo "socketcan-vm: $*" >&2; exit 1; }
+log() { echo "socketcan-vm: $*" >&2; }
+
+usage() { sed -n '3,21p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+
+# ---------------------------------------------------------------- arguments
+[[ $# -eq 1 ]] || usage
+if [[ -n "${CDLI_VM_TEST_BIN:-}" ]]; then
+  test_bin=$CDLI_VM_TEST_BIN
+elif [[ -f "$1" && -x "$1" ]]; then
+  test_bin=$1
+elif [[ -x "$1/tests/can/test_socketcan" ]]; then
+  test_bin=$1/tests/can/test_socketcan
+elif [[ -x "$1/test_socketcan" ]]; then
+  test_bin=$1/test_socketcan
+else
+  die "no test binary: expected $1/tests/can/test_socketcan (build it first) or set CDLI_VM_TEST_BIN"
+fi
+test_bin=$(readlink -f "$test_bin")
+[[ -x "$test_bin" ]] || die "$test_bin is not executable"
+if [[ -d "$1" ]]; then build_dir=$1; else build_dir=$(dirname "$test_bin"); fi
+work=$(readlink -f "${CDLI_VM_WORKDIR:-$build_dir/vm}")
+timeout_s=${CDLI_VM_TIMEOUT:-300}
+
+# ---------------------------------------------------------------- host tools
+as_root() { if [[ $(id -u) -eq 0 ]]; then "$@"; else sudo "$@"; fi; }
+
+install_packages() {
+  log "installing $* ..."
+  # A fresh machine may have no package lists yet; update once and retry.
+  as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y "$@" ||
+    { as_root apt-get update && as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y "$@"; }
+}
+
+# need TOOL PACKAGE: installs PACKAGE when TOOL is missing.
+need() { command -v "$1" >/dev/null || install_packages "$2"; }
+
+# Prints the path of a kernel module (possibly .ko.xz / .ko.zst) under /lib/modules/<ver>.
+find_module() {
+  local ver=$1 name=$2
+  find "/lib/modules/$ver/kernel" \( -name "$name.ko" -o -name "$name.ko.xz" -o -name "$name.ko.zst" \
+    -o -name "$name.ko.gz" \) -print -quit
+}
+
+# The newest installed kernel that ships can.ko: the running kernel may be a different one
+# (here it is a host kernel without CAN and without modules on disk).
+pick_kernel() {
+  if [[ -n "${CDLI_VM_KERNEL:-}" ]]; then echo "$CDLI_VM_KERNEL"; return; fi
+  local k ver
+  for k in $(compgen -G '/boot/vmlinuz-*' | sort -V -r); do
+    ver=${k#/boot/vmlinuz-}
+    if [[ -n "$(find_module "$ver" can 2>/dev/null)" ]]; then echo "$k"; return; fi
+  done
+}
+
+need qemu-system-x86_64 qemu-system-x86
+kernel=$(pick_kernel)
+if [[ -z "$kernel" ]]; then
+  install_packages linux-image-amd64
+  kernel=$(pick_kernel)
+fi
+[[ -n "$kernel" ]] || die "no /boot/vmlinuz-* with CAN modules, even after installing linux-image-amd64"
+[[ -r "$kernel" ]] || die "$kernel is not readable (run as root)"
+kver=${kernel#/boot/vmlinuz-}
+
+# busybox-static, not the dynamic busybox: the initramfs has no libc of its own for it.
+busybox=/bin/busybox
+static_busybox() { [[ -x $busybox ]] && ! ldd "$busybox" >/dev/null 2>&1; }
+static_busybox || install_packages busybox-static
+static_busybox || die "$busybox is missing or not static"
+
+# ---------------------------------------------------------------- initramfs
+[[ "$work" != / ]] || die "refusing to use / as the work directory"
+root=$work/initramfs-root  # rebuilt from scratch on every run
+rm -rf "$root"
+mkdir -p "$root"/{bin,sbin,usr/bin,usr/sbin,proc,sys,dev,tmp,cdli,modules,opt/iproute2}
+
+# Copies a dynamic executable and everything ldd lists (the loader too) to the same paths.
+copy_with_libs() {
+  local exe=$1 dest=$2 lib
+  install -D -m 0755 "$exe" "$root$dest"
+  for lib in $(ldd "$exe" | grep -o '/[^ ]*'); do
+    [[ -e "$root$lib" ]] || install -D -m 0755 "$(readlink -f "$lib")" "$root$lib"
+  done
+}
+
+install -m 0755 "$busybox" "$root/bin/busybox"
+copy_with_libs "$test_bin" /cdli/test_socketcan
+
+for m in "${CAN_MODULES[@]}"; do
+  src=$(find_module "$kver" "$m")
+  [[ -n "$src" ]] || die "module $m.ko not found under /lib/modules/$kver"
+  # busybox insmod takes plain .ko files only.
+  case $src in
+    *.ko.xz) need xz xz-utils && xz -dc "$src" >"$root/modules/$m.ko" ;;
+    *.ko.zst) need zstd zstd && zstd -qdc "$src" >"$root/modules/$m.ko" ;;
+    *.ko.gz) gzip -dc "$src" >"$root/modules/$m.ko" ;;
+    *) cp "$src" "$root/modules/$m.ko" ;;
+  esac
+done
+
+# iproute2's ip as a fallback, in case busybox's ip cannot create a vcan link.
+if [[ -x /sbin/ip ]]; then
+  copy_with_libs /sbin/ip /opt/iproute2/ip
+fi
+# can-utils, when present, for the optional interop tests.
+for tool in cansend candump; do
+  if [[ -x /usr/bin/$tool ]]; then copy_with_libs "/usr/bin/$tool" "/usr/bin/$tool"; fi
+done
+
+# Written with a quoted here-doc: nothing in it is expanded on the host.
+cat >"$root/init" <<'INIT'
+#!/bin/busybox sh
+# PID 1 of the test VM: set up CAN, run the tests, report, power off.
+/bin/busybox mount -t proc proc /proc
+/bin/busybox --install -s
+mount -t sysfs sysfs /sys
+mount -t devtmpfs devtmpfs /dev
+export PATH=/bin:/sbin:/usr/bin:/usr/sbin HOME=/tmp GTEST_COLOR=no
+
+finish() {
+  echo "CDLI-VM-RESULT rc=$1"
+  sync
+  poweroff -f
+  sleep 10  # poweroff -f does not return; should it, the kernel panics on init's exit
+  exit "$1"
+}
+
+for m in can can-raw can-dev vcan; do
+  insmod "/modules/$m.ko" || { echo "init: insmod $m failed"; finish 90; }
+done
+
+add_vcan() {
+  ip link add dev "$1" type vcan 2>/dev/null && return 0
+  echo "init: busybox ip cannot create $1, trying iproute2"
+  /opt/iproute2/ip link add dev "$1" type vcan || { echo "init: cannot create $1"; finish 91; }
+}
+# setup_vcan NAME MTU [up]
+setup_vcan() {
+  add_vcan "$1"
+  ip link set "$1" mtu "$2" || { echo "init: cannot set the MTU of $1"; finish 92; }
+  if [ "${3:-}" = up ]; then
+    ip link set "$1" up || { echo "init: cannot bring $1 up"; finish 92; }
+  fi
+}
+setup_vcan vcan0 72 up  # CAN FD
+setup_vcan vcan1 16 up  # classic only: the tests check that FD frames are refused
+setup_vcan vcan2 72     # left down: the tests check the "interface is down" error
+ip link set lo up
+
+echo "CDLI-VM-BOOTED uptime=$(cut -d' ' -f1 /proc/uptime)s"
+ip link show | grep -A1 vcan
+args=$(cat /cdli/test_args 2>/dev/null)
+cd /tmp || finish 93
+# shellcheck disable=SC2086 # the extra arguments are meant to split into words
+/cdli/test_socketcan $args
+rc=$?
+echo "CDLI-VM-TESTS-DONE uptime=$(cut -d' ' -f1 /proc/uptime)s"
+finish "$rc"
+INIT
+chmod 0755 "$root/init"
+printf '%s\n' "${CDLI_VM_TEST_ARGS:-}" >"$root/cdli/test_args"
+
+initramfs=$work/initramfs.cpio.gz
+(cd "$root" && find . -print0 | LC_ALL=C sort -z | cpio --null -o -H newc --quiet) | gzip -1 >"$initramfs"
+log "kernel $kernel, initramfs $initramfs ($(du -h "$initramfs" | cut -f1))"
+
+# ---------------------------------------------------------------- boot
+# TCG: KVM is not usable here. -no-reboot turns the kernel's panic-reboot into a QEMU exit, so
+# a crashed init ends the run instead of looping. stdin is /dev/null: nothing to type at.
+# The exit status travels as a last console line because the caller reads this through a pipe.
+run_vm() {
+  local rc=0
+  timeout -k 10 "$timeout_s" \
+    qemu-system-x86_64 -accel tcg -cpu max -smp 1 -m 512 -nographic -no-reboot -nic none \
+    -kernel "$kernel" -initrd "$initramfs" \
+    -append "console=ttyS0 panic=1 loglevel=4 quiet" </dev/null 2>&1 || rc=$?
+  echo "QEMU-EXIT rc=$rc"
+}
+
+console=$work/console.log
+: >"$console"
+t_start=$(date +%s.%N)
+t_booted=""
+while IFS= read -r line; do
+  line=${line%$'\r'}
+  printf '%s\n' "$line" >>"$console"
+  printf '%s\n' "$line"
+  if [[ -z "$t_booted" && "$line" == *"$MARKER_BOOTED"* ]]; then t_booted=$(date +%s.%N); fi
+done < <(run_vm)
+t_end=$(date +%s.%N)
+
+qemu_rc=$(sed -n 's/^QEMU-EXIT rc=\([0-9]*\)$/\1/p' "$console" | tail -n 1)
+elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.1f", b - a }'; }
+echo "----------------------------------------------------------------"
+if [[ -n "$t_booted" ]]; then
+  log "boot to test start: $(elapsed "$t_start" "$t_booted") s (guest uptime $(sed -n "s/.*$MARKER_BOOTED uptime=\([0-9.]*\)s.*/\1/p" "$console" | head -n 1) s)"
+fi
+log "total VM run time: $(elapsed "$t_start" "$t_end") s (qemu exit ${qemu_rc:-?})"
+
+result=$(sed -n "s/.*$MARKER_RESULT rc=\([0-9]*\).*/\1/p" "$console" | tail -n 1)
+if [[ -z "$result" ]]; then
+  if [[ "${qemu_rc:-}" == 124 || "${qemu_rc:-}" == 137 ]]; then
+    log "timed out after ${timeout_s} s without a result (console: $console)"
+    exit 124
+  fi
+  log "no '$MARKER_RESULT' line on the console: the VM did not finish the tests (console: $console)"
+  exit 1
+fi
+log "tests exited with status $result"
+exit "$result"
