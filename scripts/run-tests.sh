@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
 # Every test of `make test`, in order; the build trees exist already (make build asan).
+#   0. lint (clang-format check, clang-tidy)
 #   1. unit, property and integration tests (release build)
 #   2. the same tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. a bounded libFuzzer run of the frame decoder (clang)
@@ -13,6 +14,9 @@ FUZZ_TEST_SECONDS=${FUZZ_TEST_SECONDS:-30}
 GEN=$(command -v ninja >/dev/null 2>&1 && echo Ninja || echo "Unix Makefiles")
 start=$(date +%s)
 step() { printf '\n== %s (%ss)\n' "$1" "$(( $(date +%s) - start ))"; }
+
+step "lint: clang-format and clang-tidy"
+./scripts/lint.sh "$BUILD/release"
 
 step "unit and integration tests (release)"
 ctest --test-dir "$BUILD/release" --output-on-failure -j "$JOBS"

@@ -25,15 +25,19 @@ void put_le(std::uint8_t* p, std::uint32_t raw, std::uint8_t size) {
 // Raw bits as a signed/unsigned integer value of the wire type.
 [[nodiscard]] double raw_to_number(WireType w, std::uint32_t raw) {
   switch (w) {
-    case WireType::i8: return static_cast<double>(static_cast<std::int8_t>(static_cast<std::uint8_t>(raw)));
-    case WireType::i16: return static_cast<double>(static_cast<std::int16_t>(static_cast<std::uint16_t>(raw)));
-    case WireType::i32: return static_cast<double>(static_cast<std::int32_t>(raw));
+    case WireType::i8:
+      return static_cast<double>(static_cast<std::int8_t>(static_cast<std::uint8_t>(raw)));
+    case WireType::i16:
+      return static_cast<double>(static_cast<std::int16_t>(static_cast<std::uint16_t>(raw)));
+    case WireType::i32:
+      return static_cast<double>(static_cast<std::int32_t>(raw));
     case WireType::f32: {
       float f = 0.0F;
       std::memcpy(&f, &raw, sizeof(f));
       return static_cast<double>(f);
     }
-    default: return static_cast<double>(raw);
+    default:
+      return static_cast<double>(raw);
   }
 }
 
@@ -128,7 +132,8 @@ CodecResult encode_values(const MessageSpec& m, std::uint8_t node, const double*
   out = can::Frame{};
   out.id = static_cast<std::uint32_t>(m.id_base) + node;
   out.len = m.dlc;
-  out.flags = m.fd ? static_cast<std::uint8_t>(can::kFlagFd | can::kFlagBrs) : static_cast<std::uint8_t>(can::kFlagNone);
+  out.flags =
+      m.fd ? static_cast<std::uint8_t>(can::kFlagFd | can::kFlagBrs) : static_cast<std::uint8_t>(can::kFlagNone);
   std::size_t off = 0U;
   std::size_t vi = 0U;
   for (std::size_t k = 0U; k < m.n_fields; ++k) {
@@ -154,8 +159,8 @@ CodecResult encode_values(const MessageSpec& m, std::uint8_t node, const double*
 }
 
 namespace {
-CodecResult decode_impl(const MessageSpec& m, const can::Frame& in, std::uint16_t epoch, double* values,
-                        std::size_t n, bool check_crc) {
+CodecResult decode_impl(const MessageSpec& m, const can::Frame& in, std::uint16_t epoch, double* values, std::size_t n,
+                        bool check_crc) {
   if (n != value_count(m)) {
     return CodecResult{CodecStatus::kBadValueCount, 0U};
   }

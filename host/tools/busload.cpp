@@ -56,11 +56,21 @@ void add_traffic(BusLoad& bus, const BitRates& rates, std::uint8_t host_senders,
     const auto id = static_cast<protocol::MsgId>(i);
     double instances = 0.0;
     switch (m.rate_per) {
-      case RatePer::kPerBus: instances = reel_traffic ? 1.0 : 0.0; break;
-      case RatePer::kPerReel: instances = static_cast<double>(bus.reels); break;
-      case RatePer::kPerFtNode: instances = bus.ft ? 1.0 : 0.0; break;
-      case RatePer::kPerImuNode: instances = bus.imu ? 1.0 : 0.0; break;
-      case RatePer::kPerHost: instances = static_cast<double>(host_senders); break;
+      case RatePer::kPerBus:
+        instances = reel_traffic ? 1.0 : 0.0;
+        break;
+      case RatePer::kPerReel:
+        instances = static_cast<double>(bus.reels);
+        break;
+      case RatePer::kPerFtNode:
+        instances = bus.ft ? 1.0 : 0.0;
+        break;
+      case RatePer::kPerImuNode:
+        instances = bus.imu ? 1.0 : 0.0;
+        break;
+      case RatePer::kPerHost:
+        instances = static_cast<double>(host_senders);
+        break;
     }
     // Heartbeats come from every node on the bus, sensors included.
     if (id == protocol::MsgId::NodeHeartbeat) {
@@ -156,10 +166,11 @@ std::string busload_report(const BitRates& rates, bool detail) {
   s += line;
   if (detail) {
     for (const auto& b : bus_loads(*chosen, rates)) {
-      (void)std::snprintf(line, sizeof(line),
-                          "\n%s, bus \"%s\":\n\n| message | DLC | frames/s | bits (nominal + data) | us/frame | load |\n"
-                          "|---|---|---|---|---|---|\n",
-                          chosen->name, b.bus.c_str());
+      (void)std::snprintf(
+          line, sizeof(line),
+          "\n%s, bus \"%s\":\n\n| message | DLC | frames/s | bits (nominal + data) | us/frame | load |\n"
+          "|---|---|---|---|---|---|\n",
+          chosen->name, b.bus.c_str());
       s += line;
       for (const auto& t : b.lines) {
         const MessageSpec& m = protocol::spec(t.msg);

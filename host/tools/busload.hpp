@@ -27,8 +27,8 @@ struct FrameBits {
 // How a platform's 8 reels and its F/T and IMU nodes are spread over CAN buses.
 struct BusLayout {
   const char* name;
-  std::uint8_t reel_buses;     // 1 (8 reels) or 2 (4 reels each)
-  bool sensor_bus;             // F/T and IMU on a bus of their own
+  std::uint8_t reel_buses;  // 1 (8 reels) or 2 (4 reels each)
+  bool sensor_bus;          // F/T and IMU on a bus of their own
   [[nodiscard]] std::uint8_t reels_per_bus() const { return static_cast<std::uint8_t>(8U / reel_buses); }
 };
 

@@ -216,8 +216,7 @@ std::string FrameDecoder::describe(const can::Frame& f) {
     for (std::size_t e = 0U; e < fs.count; ++e, ++vi) {
       if (e > 0U) s += ",";
       const bool integral = (fs.scale == 1.0) && (fs.offset == 0.0) && (fs.wire != WireType::f32);
-      if (fs.role == FieldRole::kCrc || fs.role == FieldRole::kEpoch ||
-          (integral && (fs.wire == WireType::u32))) {
+      if (fs.role == FieldRole::kCrc || fs.role == FieldRole::kEpoch || (integral && (fs.wire == WireType::u32))) {
         (void)std::snprintf(buf, sizeof(buf), "0x%" PRIX32, static_cast<std::uint32_t>(v[vi]));
       } else if (integral) {
         (void)std::snprintf(buf, sizeof(buf), "%.0f", v[vi]);

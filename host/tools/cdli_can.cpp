@@ -27,7 +27,9 @@ using namespace cdli;
 using namespace cdli::protocol;
 
 volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
+void on_signal(int) {
+  g_stop = 1;
+}
 
 int usage() {
   std::fputs(
@@ -53,13 +55,14 @@ double now_s() {
 int cmd_table() {
   std::printf("%-7s %-18s %4s %-8s %8s  %s\n", "ID", "message", "DLC", "format", "rate_Hz", "per");
   for (const auto& m : kMessages) {
-    std::printf("0x%03X%s %-18s %4u %-8s %8.0f  %s\n", static_cast<unsigned>(m.id_base), (m.id_count > 1U) ? "+n" : "  ",
-                m.name, static_cast<unsigned>(m.dlc), m.fd ? "FD+BRS" : "classic", m.rate_hz,
-                (m.rate_per == RatePer::kPerBus)      ? "bus"
-                : (m.rate_per == RatePer::kPerReel)   ? "reel"
+    std::printf("0x%03X%s %-18s %4u %-8s %8.0f  %s\n", static_cast<unsigned>(m.id_base),
+                (m.id_count > 1U) ? "+n" : "  ", m.name, static_cast<unsigned>(m.dlc), m.fd ? "FD+BRS" : "classic",
+                m.rate_hz,
+                (m.rate_per == RatePer::kPerBus)       ? "bus"
+                : (m.rate_per == RatePer::kPerReel)    ? "reel"
                 : (m.rate_per == RatePer::kPerFtNode)  ? "F/T node"
                 : (m.rate_per == RatePer::kPerImuNode) ? "IMU node"
-                                                      : "host sender");
+                                                       : "host sender");
   }
   return 0;
 }
@@ -172,8 +175,8 @@ int cmd_encode(int argc, char** argv) {
   tools::LogLine l;
   l.timestamp_s = now_s();
   l.iface = iface;
-  const CodecResult r =
-      encode_values(*m, static_cast<std::uint8_t>(node), v, value_count(*m), static_cast<std::uint16_t>(epoch), l.frame);
+  const CodecResult r = encode_values(*m, static_cast<std::uint8_t>(node), v, value_count(*m),
+                                      static_cast<std::uint16_t>(epoch), l.frame);
   if (!r.ok()) {
     std::fprintf(stderr, "cdli-can encode: %s%s%s\n", to_string(r.status),
                  (r.status == CodecStatus::kOutOfRange) ? " in field " : "",
@@ -197,7 +200,9 @@ int cmd_dump(int argc, char** argv) {
   (void)std::signal(SIGINT, on_signal);
   (void)std::signal(SIGTERM, on_signal);
   tools::FrameDecoder dec;
-  const std::string iface(std::string_view(argv[2]).substr(std::string_view(argv[2]).find(':') + 1));
+  // candump names the interface; a UDP or in-memory bus is named by its scheme.
+  const std::string_view spec(argv[2]);
+  const std::string iface(spec.starts_with("socketcan:") ? spec.substr(10) : spec.substr(0, spec.find(':')));
   while (g_stop == 0) {
     can::Frame f;
     const can::PortStatus st = opened.port->receive(f);
@@ -290,7 +295,10 @@ std::string plot_busload(const std::string& path) {
     }
   }
   p.series = {within, over};
-  p.extra = {xtics + ")", "set boxwidth 0.7", "set yrange [0:110]", "set xrange [-0.7:" + std::to_string(x - 0.3) + "]",
+  p.extra = {xtics + ")",
+             "set boxwidth 0.7",
+             "set yrange [0:110]",
+             "set xrange [-0.7:" + std::to_string(x - 0.3) + "]",
              "set arrow from -0.7,60 to " + std::to_string(x - 0.3) + ",60 nohead dt 2 lw 2 lc rgb 'red'",
              "set label '60 % budget' at " + std::to_string(x - 1.6) + ",63"};
   return util::render_png(p, path);

@@ -14,20 +14,28 @@ namespace {
 
 const char* e2e_name(E2e e) {
   switch (e) {
-    case E2e::kNone: return "none";
-    case E2e::kImplicitEpoch: return "seq + CRC (epoch from heartbeat)";
-    case E2e::kExplicitEpoch: return "seq + CRC + epoch in frame";
+    case E2e::kNone:
+      return "none";
+    case E2e::kImplicitEpoch:
+      return "seq + CRC (epoch from heartbeat)";
+    case E2e::kExplicitEpoch:
+      return "seq + CRC + epoch in frame";
   }
   return "?";
 }
 
 const char* per_name(RatePer p) {
   switch (p) {
-    case RatePer::kPerBus: return "per bus";
-    case RatePer::kPerReel: return "per reel";
-    case RatePer::kPerFtNode: return "from the F/T node";
-    case RatePer::kPerImuNode: return "from the IMU node";
-    case RatePer::kPerHost: return "per host sender";
+    case RatePer::kPerBus:
+      return "per bus";
+    case RatePer::kPerReel:
+      return "per reel";
+    case RatePer::kPerFtNode:
+      return "from the F/T node";
+    case RatePer::kPerImuNode:
+      return "from the IMU node";
+    case RatePer::kPerHost:
+      return "per host sender";
   }
   return "?";
 }
@@ -99,9 +107,9 @@ std::string protocol_markdown() {
     } else {
       (void)std::snprintf(ids, sizeof(ids), "0x%03X", static_cast<unsigned>(m.id_base));
     }
-    (void)std::snprintf(line, sizeof(line), "| %s | [%s](#%s) | %u | %s | %s Hz %s | %s | ", ids, m.name,
-                        m.name, static_cast<unsigned>(m.dlc), m.fd ? "FD + BRS" : "classic",
-                        num(m.rate_hz).c_str(), per_name(m.rate_per), e2e_name(m.e2e));
+    (void)std::snprintf(line, sizeof(line), "| %s | [%s](#%s) | %u | %s | %s Hz %s | %s | ", ids, m.name, m.name,
+                        static_cast<unsigned>(m.dlc), m.fd ? "FD + BRS" : "classic", num(m.rate_hz).c_str(),
+                        per_name(m.rate_per), e2e_name(m.e2e));
     s += line;
     s += m.doc;
     s += " |\n";
@@ -110,10 +118,11 @@ std::string protocol_markdown() {
     (void)std::snprintf(line, sizeof(line), "\n### %s\n\n", m.name);
     s += line;
     s += m.doc;
-    (void)std::snprintf(line, sizeof(line),
-                        "\n\nDLC %u (%zu bytes used). \n\n| byte | field | type | scale | offset | unit | range | doc |\n"
-                        "|---|---|---|---|---|---|---|---|\n",
-                        static_cast<unsigned>(m.dlc), payload_used(m));
+    (void)std::snprintf(
+        line, sizeof(line),
+        "\n\nDLC %u (%zu bytes used). \n\n| byte | field | type | scale | offset | unit | range | doc |\n"
+        "|---|---|---|---|---|---|---|---|\n",
+        static_cast<unsigned>(m.dlc), payload_used(m));
     s += line;
     for (std::size_t k = 0U; k < m.n_fields; ++k) {
       const FieldSpec& f = m.fields[k];

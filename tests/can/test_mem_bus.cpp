@@ -164,12 +164,12 @@ TEST(MemBus, InvalidFramesAreRefusedAndCounted) {
   auto b = open_mem("invalid");
   ASSERT_TRUE(a && b);
   const Frame bad[] = {
-      make_frame(0x100U, 9U, kFlagFd),         // 9 is not an FD length
-      make_frame(0x100U, 63U, kFlagFd),        // nor is 63
-      make_frame(0x800U, 8U, kFlagNone),       // beyond 11 bits
-      make_frame(0x100U, 8U, kFlagBrs),        // BRS needs FD
-      make_frame(0x100U, 8U, kFlagEsi),        // ESI needs FD
-      make_frame(0x100U, 9U, kFlagNone),       // classic carries at most 8
+      make_frame(0x100U, 9U, kFlagFd),    // 9 is not an FD length
+      make_frame(0x100U, 63U, kFlagFd),   // nor is 63
+      make_frame(0x800U, 8U, kFlagNone),  // beyond 11 bits
+      make_frame(0x100U, 8U, kFlagBrs),   // BRS needs FD
+      make_frame(0x100U, 8U, kFlagEsi),   // ESI needs FD
+      make_frame(0x100U, 9U, kFlagNone),  // classic carries at most 8
   };
   for (const Frame& f : bad) {
     EXPECT_EQ(a->send(f), PortStatus::kInvalidFrame) << "id " << f.id << " len " << int{f.len};

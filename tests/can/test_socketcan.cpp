@@ -75,9 +75,9 @@ PortStatus receive_within(CanPort& port, Frame& out, milliseconds timeout = kTim
 
 ::testing::AssertionResult same_frame(const Frame& want, const Frame& got) {
   if ((want.id != got.id) || (want.len != got.len) || (want.flags != got.flags)) {
-    return ::testing::AssertionFailure()
-           << "want id=0x" << std::hex << want.id << " len=" << std::dec << int{want.len} << " flags=" << int{want.flags}
-           << ", got id=0x" << std::hex << got.id << " len=" << std::dec << int{got.len} << " flags=" << int{got.flags};
+    return ::testing::AssertionFailure() << "want id=0x" << std::hex << want.id << " len=" << std::dec << int{want.len}
+                                         << " flags=" << int{want.flags} << ", got id=0x" << std::hex << got.id
+                                         << " len=" << std::dec << int{got.len} << " flags=" << int{got.flags};
   }
   if (std::memcmp(want.data, got.data, want.len) != 0) {
     return ::testing::AssertionFailure() << "payload differs (len " << int{want.len} << ")";
@@ -204,7 +204,9 @@ class SocketCan : public ::testing::Test {
   std::unique_ptr<CanPort> b_;
 };
 
-TEST_F(SocketCan, NameNamesTheInterface) { EXPECT_STREQ(a_->name(), "socketcan:vcan0"); }
+TEST_F(SocketCan, NameNamesTheInterface) {
+  EXPECT_STREQ(a_->name(), "socketcan:vcan0");
+}
 
 TEST_F(SocketCan, ClassicFramesOfEveryLength) {
   for (std::uint8_t len = 0U; len <= kMaxClassicLen; ++len) {
@@ -264,9 +266,9 @@ TEST_F(SocketCan, OwnFramesAreNotEchoedButOtherPortsSeeThem) {
 TEST_F(SocketCan, FiltersSelectByIdAndMask) {
   const Filter filters[] = {{0x100U, 0x700U}, {0x7FFU, 0x7FFU}};  // 0x100..0x1FF, and the sentinel
   ASSERT_EQ(b_->set_filters(filters, 2U), PortStatus::kOk);
-  ASSERT_EQ(a_->send(make_frame(0x223U, 1U, kFlagNone)), PortStatus::kOk);         // rejected
+  ASSERT_EQ(a_->send(make_frame(0x223U, 1U, kFlagNone)), PortStatus::kOk);           // rejected
   ASSERT_EQ(a_->send(make_frame(0x123U, 1U, kFlagFd | kFlagBrs)), PortStatus::kOk);  // accepted
-  ASSERT_EQ(a_->send(make_frame(0x000U, 1U, kFlagNone)), PortStatus::kOk);         // rejected
+  ASSERT_EQ(a_->send(make_frame(0x000U, 1U, kFlagNone)), PortStatus::kOk);           // rejected
   Frame got;
   ASSERT_EQ(receive_within(*b_, got), PortStatus::kOk);
   EXPECT_EQ(got.id, 0x123U);
@@ -317,11 +319,11 @@ TEST_F(SocketCan, FilterChangeAlsoAppliesToFramesAlreadyQueued) {
 }
 
 TEST_F(SocketCan, InvalidFramesAreRefusedAndCounted) {
-  EXPECT_EQ(a_->send(make_frame(0x800U, 1U, kFlagNone)), PortStatus::kInvalidFrame);          // 12-bit ID
-  EXPECT_EQ(a_->send(make_frame(0x100U, 9U, kFlagNone)), PortStatus::kInvalidFrame);          // classic > 8
-  EXPECT_EQ(a_->send(make_frame(0x100U, 4U, kFlagBrs)), PortStatus::kInvalidFrame);           // BRS on classic
-  EXPECT_EQ(a_->send(make_frame(0x100U, 13U, kFlagFd)), PortStatus::kInvalidFrame);           // no such DLC
-  EXPECT_EQ(a_->send(make_frame(0x100U, 65U, kFlagFd)), PortStatus::kInvalidFrame);           // too long
+  EXPECT_EQ(a_->send(make_frame(0x800U, 1U, kFlagNone)), PortStatus::kInvalidFrame);  // 12-bit ID
+  EXPECT_EQ(a_->send(make_frame(0x100U, 9U, kFlagNone)), PortStatus::kInvalidFrame);  // classic > 8
+  EXPECT_EQ(a_->send(make_frame(0x100U, 4U, kFlagBrs)), PortStatus::kInvalidFrame);   // BRS on classic
+  EXPECT_EQ(a_->send(make_frame(0x100U, 13U, kFlagFd)), PortStatus::kInvalidFrame);   // no such DLC
+  EXPECT_EQ(a_->send(make_frame(0x100U, 65U, kFlagFd)), PortStatus::kInvalidFrame);   // too long
   EXPECT_EQ(a_->counters().tx_invalid, 5U);
   EXPECT_EQ(a_->counters().tx_frames, 0U);
   EXPECT_TRUE(next_is_sentinel(*a_, *b_));  // and none of them reached the bus
@@ -471,7 +473,9 @@ TEST(SocketCanClassicOnly, RefusesFdFramesAndCarriesClassicOnes) {
 // Interop with can-utils, when the VM image carries them: our frames must look to the standard
 // tools exactly as theirs look to us.
 
-bool have_can_utils() { return (::access("/usr/bin/cansend", X_OK) == 0) && (::access("/usr/bin/candump", X_OK) == 0); }
+bool have_can_utils() {
+  return (::access("/usr/bin/cansend", X_OK) == 0) && (::access("/usr/bin/candump", X_OK) == 0);
+}
 
 TEST_F(SocketCan, CansendFramesArriveIntact) {
   if (!have_can_utils()) {

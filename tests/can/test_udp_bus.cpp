@@ -97,7 +97,9 @@ PortStatus receive_within(CanPort& port, Frame& f, std::chrono::milliseconds lim
 }
 
 // Gives in-flight datagrams time to land before asserting that nothing arrived.
-void settle() { std::this_thread::sleep_for(std::chrono::milliseconds(50)); }
+void settle() {
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+}
 
 TEST(UdpBus, RoundTripsEveryFdLengthWithEveryFlagCombination) {
   auto a = open_udp(kPortRoundTripFd);
@@ -253,27 +255,27 @@ TEST(UdpBus, MalformedDatagramsAreDroppedAndCounted) {
   };
 
   std::uint8_t bytes[sizeof(canfd_frame) + 1U]{};
-  send_raw(bytes, 16U);                          // a classic struct can_frame: wrong size
-  send_raw(bytes, sizeof(canfd_frame) + 1U);     // one byte too many
-  send_raw(bytes, 0U);                           // empty
+  send_raw(bytes, 16U);                       // a classic struct can_frame: wrong size
+  send_raw(bytes, sizeof(canfd_frame) + 1U);  // one byte too many
+  send_raw(bytes, 0U);                        // empty
   canfd_frame cf = good();
-  cf.len = 9U;                                   // not an FD length
+  cf.len = 9U;  // not an FD length
   send_raw(&cf, sizeof(cf));
   cf = good();
-  cf.can_id = 0x800U;                            // beyond 11 bits
+  cf.can_id = 0x800U;  // beyond 11 bits
   send_raw(&cf, sizeof(cf));
   cf = good();
-  cf.can_id = 0x123U | CAN_EFF_FLAG;             // extended frame
+  cf.can_id = 0x123U | CAN_EFF_FLAG;  // extended frame
   send_raw(&cf, sizeof(cf));
   cf = good();
   cf.len = 8U;
-  cf.flags = CANFD_BRS;                          // classic (no FDF) with BRS
+  cf.flags = CANFD_BRS;  // classic (no FDF) with BRS
   send_raw(&cf, sizeof(cf));
   cf = good();
   cf.flags = static_cast<std::uint8_t>(cf.flags | 0x80U);  // unknown flag bit
   send_raw(&cf, sizeof(cf));
   cf = good();
-  cf.len = 65U;                                  // longer than any frame
+  cf.len = 65U;  // longer than any frame
   send_raw(&cf, sizeof(cf));
   cf = good();
   send_raw(&cf, sizeof(cf));
@@ -569,20 +571,22 @@ TEST(UdpBusLoad, TenNodesNineFramesPerMsFor10s_NoLoss) {
   std::uint64_t dup_total = 0U;
   std::uint64_t corrupt_total = 0U;
   std::uint64_t would_block_total = 0U;
-  std::printf("[ load     ] %zu nodes, %zu senders, %u cycles of 1 ms in %.3f s (%llu cycles woke >1 ms late, max "
-              "lateness %.3f ms)\n",
-              kNodes, kSenders, kCycles, static_cast<double>(diff_ns(end, start)) / 1e9,
-              static_cast<unsigned long long>(late_cycles), static_cast<double>(max_late_ns) / 1e6);
+  std::printf(
+      "[ load     ] %zu nodes, %zu senders, %u cycles of 1 ms in %.3f s (%llu cycles woke >1 ms late, max "
+      "lateness %.3f ms)\n",
+      kNodes, kSenders, kCycles, static_cast<double>(diff_ns(end, start)) / 1e9,
+      static_cast<unsigned long long>(late_cycles), static_cast<double>(max_late_ns) / 1e6);
   for (std::size_t n = 0U; n < kNodes; ++n) {
     const ReceiverTally& t = tallies[n];
     const PortCounters& c = ports[n]->counters();
-    std::printf("[ load     ] node %zu: tx %llu, rx %llu of %llu expected, lost %llu, dup/reordered %llu, corrupt "
-                "%llu, rx_invalid %llu, rx_overflow %llu, tx_would_block %llu\n",
-                n, static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(t.received),
-                static_cast<unsigned long long>(expected_for(n)), static_cast<unsigned long long>(t.lost),
-                static_cast<unsigned long long>(t.duplicated), static_cast<unsigned long long>(t.corrupt),
-                static_cast<unsigned long long>(c.rx_invalid), static_cast<unsigned long long>(c.rx_overflow),
-                static_cast<unsigned long long>(c.tx_would_block));
+    std::printf(
+        "[ load     ] node %zu: tx %llu, rx %llu of %llu expected, lost %llu, dup/reordered %llu, corrupt "
+        "%llu, rx_invalid %llu, rx_overflow %llu, tx_would_block %llu\n",
+        n, static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(t.received),
+        static_cast<unsigned long long>(expected_for(n)), static_cast<unsigned long long>(t.lost),
+        static_cast<unsigned long long>(t.duplicated), static_cast<unsigned long long>(t.corrupt),
+        static_cast<unsigned long long>(c.rx_invalid), static_cast<unsigned long long>(c.rx_overflow),
+        static_cast<unsigned long long>(c.tx_would_block));
     received_total += t.received;
     lost_total += t.lost;
     dup_total += t.duplicated;
@@ -604,13 +608,14 @@ TEST(UdpBusLoad, TenNodesNineFramesPerMsFor10s_NoLoss) {
       }
     }
   }
-  std::printf("[ load     ] total: sent %llu, received %llu of %llu expected, lost %llu, dup/reordered %llu, "
-              "corrupt %llu, tx_would_block %llu (retried), send failures %llu, receive errors %llu\n",
-              static_cast<unsigned long long>(sent), static_cast<unsigned long long>(received_total),
-              static_cast<unsigned long long>(expected_total), static_cast<unsigned long long>(lost_total),
-              static_cast<unsigned long long>(dup_total), static_cast<unsigned long long>(corrupt_total),
-              static_cast<unsigned long long>(would_block_total), static_cast<unsigned long long>(send_failures),
-              static_cast<unsigned long long>(rx_errors));
+  std::printf(
+      "[ load     ] total: sent %llu, received %llu of %llu expected, lost %llu, dup/reordered %llu, "
+      "corrupt %llu, tx_would_block %llu (retried), send failures %llu, receive errors %llu\n",
+      static_cast<unsigned long long>(sent), static_cast<unsigned long long>(received_total),
+      static_cast<unsigned long long>(expected_total), static_cast<unsigned long long>(lost_total),
+      static_cast<unsigned long long>(dup_total), static_cast<unsigned long long>(corrupt_total),
+      static_cast<unsigned long long>(would_block_total), static_cast<unsigned long long>(send_failures),
+      static_cast<unsigned long long>(rx_errors));
   std::fflush(stdout);
   RecordProperty("frames_sent", std::to_string(sent));
   RecordProperty("frames_received", std::to_string(received_total));

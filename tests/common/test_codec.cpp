@@ -48,8 +48,7 @@ double tol(const FieldSpec& f, double x) {
 void expect_round_trip(const MessageSpec& m, const std::vector<double>& in, std::uint8_t node, const char* what) {
   Frame fr;
   const CodecResult er = encode_values(m, node, in.data(), in.size(), kEpoch, fr);
-  ASSERT_TRUE(er.ok()) << m.name << " " << what << ": " << to_string(er.status) << " field "
-                       << m.fields[er.field].name;
+  ASSERT_TRUE(er.ok()) << m.name << " " << what << ": " << to_string(er.status) << " field " << m.fields[er.field].name;
   EXPECT_EQ(fr.id, m.id_base + node);
   EXPECT_EQ(fr.len, m.dlc);
   EXPECT_EQ(fr.is_fd(), m.fd);

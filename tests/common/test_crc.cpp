@@ -13,7 +13,9 @@ TEST(Crc16CcittFalse, CheckValueOf123456789Is0x29B1) {
   EXPECT_EQ(crc16_ccitt_false(s, sizeof(s)), 0x29B1U);
 }
 
-TEST(Crc16CcittFalse, EmptyInputIsTheInitValue) { EXPECT_EQ(crc16_ccitt_false(nullptr, 0U), 0xFFFFU); }
+TEST(Crc16CcittFalse, EmptyInputIsTheInitValue) {
+  EXPECT_EQ(crc16_ccitt_false(nullptr, 0U), 0xFFFFU);
+}
 
 TEST(Crc16CcittFalse, TableMatchesBitwiseOracleOnRandomData) {
   std::mt19937 rng(7);

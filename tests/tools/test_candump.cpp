@@ -72,19 +72,19 @@ TEST(Candump, RandomFramesRoundTripBothDirections) {
 TEST(Candump, MalformedLinesAreRejectedWithAReason) {
   const char* bad[] = {
       "",
-      "vcan0 123#00",                      // no timestamp
-      "(1.0 vcan0 123#00",                 // unclosed
-      "(x) vcan0 123#00",                  // bad timestamp
-      "(1.0) vcan0 12#00",                 // 2-digit ID
-      "(1.0) vcan0 12345678#00",           // extended ID
-      "(1.0) vcan0 800#00",                // above 0x7FF
-      "(1.0) vcan0 123#0",                 // odd hex
-      "(1.0) vcan0 123#GG",                // bad hex
-      "(1.0) vcan0 123#000102030405060708",  // 9-byte classic
+      "vcan0 123#00",                          // no timestamp
+      "(1.0 vcan0 123#00",                     // unclosed
+      "(x) vcan0 123#00",                      // bad timestamp
+      "(1.0) vcan0 12#00",                     // 2-digit ID
+      "(1.0) vcan0 12345678#00",               // extended ID
+      "(1.0) vcan0 800#00",                    // above 0x7FF
+      "(1.0) vcan0 123#0",                     // odd hex
+      "(1.0) vcan0 123#GG",                    // bad hex
+      "(1.0) vcan0 123#000102030405060708",    // 9-byte classic
       "(1.0) vcan0 123##1000102030405060708",  // 9-byte FD
-      "(1.0) vcan0 123##",                 // FD without flags
-      "(1.0) vcan0 123#R",                 // remote frame
-      "(1.0) vcan0 123##9",                // bad FD flags
+      "(1.0) vcan0 123##",                     // FD without flags
+      "(1.0) vcan0 123#R",                     // remote frame
+      "(1.0) vcan0 123##9",                    // bad FD flags
   };
   for (const char* line : bad) {
     LogLine l;

@@ -45,7 +45,8 @@ struct DbcMessage {
 std::map<unsigned, DbcMessage> parse_dbc(const std::string& text) {
   std::map<unsigned, DbcMessage> out;
   const std::regex bo(R"(^BO_ (\d+) (\w+): (\d+) (\w+)$)");
-  const std::regex sg(R"(^ SG_ (\w+) : (\d+)\|(\d+)@1([+-]) \(([^,]+),([^)]+)\) \[([^|]+)\|([^\]]+)\] \"[^\"]*\" \w+$)");
+  const std::regex sg(
+      R"(^ SG_ (\w+) : (\d+)\|(\d+)@1([+-]) \(([^,]+),([^)]+)\) \[([^|]+)\|([^\]]+)\] \"[^\"]*\" \w+$)");
   const std::regex vt(R"(^SIG_VALTYPE_ (\d+) (\w+) : 1;$)");
   std::istringstream in(text);
   std::string line;
@@ -114,7 +115,8 @@ TEST(GeneratedDocs, ProtocolMdNamesEveryMessageIdAndField) {
     EXPECT_NE(md.find(id), std::string::npos) << m.name;
     EXPECT_NE(md.find(std::string("### ") + m.name), std::string::npos) << m.name;
     for (std::size_t k = 0; k < m.n_fields; ++k) {
-      EXPECT_NE(md.find(std::string("`") + m.fields[k].name + "`"), std::string::npos) << m.name << "." << m.fields[k].name;
+      EXPECT_NE(md.find(std::string("`") + m.fields[k].name + "`"), std::string::npos)
+          << m.name << "." << m.fields[k].name;
     }
   }
   EXPECT_NE(md.find("CRC-16/CCITT-FALSE"), std::string::npos);

@@ -35,9 +35,8 @@ constexpr const char* kUdpFallback = "udp:239.255.0.1:47000";
 
 // Error classes worth decoding or counting. CAN_ERR_BUSERROR may flood on a broken bus; it is
 // included because it is only counted, and receive()/send() drain a bounded number per call.
-constexpr can_err_mask_t kErrorMask = CAN_ERR_TX_TIMEOUT | CAN_ERR_LOSTARB | CAN_ERR_CRTL |
-                                      CAN_ERR_PROT | CAN_ERR_TRX | CAN_ERR_ACK | CAN_ERR_BUSOFF |
-                                      CAN_ERR_BUSERROR | CAN_ERR_RESTARTED;
+constexpr can_err_mask_t kErrorMask = CAN_ERR_TX_TIMEOUT | CAN_ERR_LOSTARB | CAN_ERR_CRTL | CAN_ERR_PROT | CAN_ERR_TRX |
+                                      CAN_ERR_ACK | CAN_ERR_BUSOFF | CAN_ERR_BUSERROR | CAN_ERR_RESTARTED;
 
 // Bounds the work one call may do, so an error storm or a burst of malformed frames cannot
 // stretch a control cycle; whatever is left is picked up by the next call.
@@ -69,7 +68,9 @@ class UniqueFd {
   int fd_;
 };
 
-std::string errno_text(int err) { return std::string(std::strerror(err)); }
+std::string errno_text(int err) {
+  return std::string(std::strerror(err));
+}
 
 OpenResult fail(std::string message) {
   OpenResult r;
@@ -398,8 +399,8 @@ int open_raw_socket(const std::string& ifname, std::string* error) {
   const int err = errno;
   if (err == EAFNOSUPPORT) {
     *error = "socketcan: this kernel has no CAN support (socket(AF_CAN) failed: " + errno_text(err) +
-             "): load it with `modprobe can can-raw` (and `modprobe vcan` for a virtual bus), or use " +
-             kUdpFallback + " instead";
+             "): load it with `modprobe can can-raw` (and `modprobe vcan` for a virtual bus), or use " + kUdpFallback +
+             " instead";
   } else if (err == EPROTONOSUPPORT) {
     *error = "socketcan: the kernel has AF_CAN but no raw CAN protocol (" + errno_text(err) +
              "): load it with `modprobe can-raw`, or use " + kUdpFallback + " instead";
@@ -422,8 +423,8 @@ OpenResult open_socketcan(std::string_view ifname) {
   const std::string name(ifname);
   if (name.empty() || (name.size() >= IFNAMSIZ) || (name.find('\0') != std::string::npos) ||
       (name.find('/') != std::string::npos)) {
-    return fail("socketcan: invalid interface name '" + name + "': expected 1.." +
-                std::to_string(IFNAMSIZ - 1) + " characters such as can0 or vcan0");
+    return fail("socketcan: invalid interface name '" + name + "': expected 1.." + std::to_string(IFNAMSIZ - 1) +
+                " characters such as can0 or vcan0");
   }
 
   std::string error;
@@ -452,8 +453,7 @@ OpenResult open_socketcan(std::string_view ifname) {
   if ((static_cast<unsigned int>(ifr.ifr_flags) & IFF_UP) == 0U) {
     // Binding would succeed, but every send would fail with ENETDOWN: say so now, with the fix.
     return fail("socketcan: interface '" + name + "' is down: bring it up with `ip link set " + name +
-                " up type can bitrate 1000000 dbitrate 5000000 fd on` (or `ip link set " + name +
-                " up` for vcan)");
+                " up type can bitrate 1000000 dbitrate 5000000 fd on` (or `ip link set " + name + " up` for vcan)");
   }
   if (::ioctl(data.get(), SIOCGIFMTU, &ifr) != 0) {
     return fail("socketcan: cannot read the MTU of '" + name + "': " + errno_text(errno));

@@ -21,12 +21,18 @@ enum class PortStatus : std::uint8_t {
 
 [[nodiscard]] constexpr const char* to_string(PortStatus s) {
   switch (s) {
-    case PortStatus::kOk: return "ok";
-    case PortStatus::kWouldBlock: return "would-block";
-    case PortStatus::kInvalidFrame: return "invalid-frame";
-    case PortStatus::kBusOff: return "bus-off";
-    case PortStatus::kTooManyFilters: return "too-many-filters";
-    case PortStatus::kIoError: return "io-error";
+    case PortStatus::kOk:
+      return "ok";
+    case PortStatus::kWouldBlock:
+      return "would-block";
+    case PortStatus::kInvalidFrame:
+      return "invalid-frame";
+    case PortStatus::kBusOff:
+      return "bus-off";
+    case PortStatus::kTooManyFilters:
+      return "too-many-filters";
+    case PortStatus::kIoError:
+      return "io-error";
   }
   return "unknown";
 }
@@ -35,10 +41,14 @@ enum class BusState : std::uint8_t { kErrorActive = 0U, kErrorWarning, kErrorPas
 
 [[nodiscard]] constexpr const char* to_string(BusState s) {
   switch (s) {
-    case BusState::kErrorActive: return "error-active";
-    case BusState::kErrorWarning: return "error-warning";
-    case BusState::kErrorPassive: return "error-passive";
-    case BusState::kBusOff: return "bus-off";
+    case BusState::kErrorActive:
+      return "error-active";
+    case BusState::kErrorWarning:
+      return "error-warning";
+    case BusState::kErrorPassive:
+      return "error-passive";
+    case BusState::kBusOff:
+      return "bus-off";
   }
   return "unknown";
 }
@@ -68,9 +78,9 @@ struct PortCounters {
   std::uint64_t rx_frames{0U};
   std::uint64_t tx_would_block{0U};  // ENOBUFS / full queue: frame not sent, counted
   std::uint64_t tx_invalid{0U};
-  std::uint64_t rx_invalid{0U};      // malformed frames received and dropped
-  std::uint64_t rx_filtered{0U};     // dropped by a software filter
-  std::uint64_t rx_overflow{0U};     // lost because the receive queue was full
+  std::uint64_t rx_invalid{0U};   // malformed frames received and dropped
+  std::uint64_t rx_filtered{0U};  // dropped by a software filter
+  std::uint64_t rx_overflow{0U};  // lost because the receive queue was full
   std::uint64_t error_frames{0U};
   std::uint64_t bus_off_events{0U};
   std::uint64_t error_passive_events{0U};

@@ -30,8 +30,8 @@ struct Frame {
 
 // The only payload lengths CAN FD can carry (DLC 0..15).
 [[nodiscard]] constexpr bool is_valid_fd_len(std::uint8_t len) {
-  return (len <= 8U) || (len == 12U) || (len == 16U) || (len == 20U) || (len == 24U) ||
-         (len == 32U) || (len == 48U) || (len == 64U);
+  return (len <= 8U) || (len == 12U) || (len == 16U) || (len == 20U) || (len == 24U) || (len == 32U) || (len == 48U) ||
+         (len == 64U);
 }
 
 [[nodiscard]] constexpr bool is_valid_frame(const Frame& f) {
@@ -50,14 +50,22 @@ struct Frame {
     return len;
   }
   switch (len) {
-    case 12U: return 9U;
-    case 16U: return 10U;
-    case 20U: return 11U;
-    case 24U: return 12U;
-    case 32U: return 13U;
-    case 48U: return 14U;
-    case 64U: return 15U;
-    default: return 0xFFU;
+    case 12U:
+      return 9U;
+    case 16U:
+      return 10U;
+    case 20U:
+      return 11U;
+    case 24U:
+      return 12U;
+    case 32U:
+      return 13U;
+    case 48U:
+      return 14U;
+    case 64U:
+      return 15U;
+    default:
+      return 0xFFU;
   }
 }
 

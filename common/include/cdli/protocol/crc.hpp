@@ -11,7 +11,6 @@ namespace cdli::protocol {
 
 inline constexpr std::uint16_t kCrcInit = 0xFFFFU;
 
-[[nodiscard]] std::uint16_t crc16_ccitt_false(const std::uint8_t* data, std::size_t len,
-                                              std::uint16_t crc = kCrcInit);
+[[nodiscard]] std::uint16_t crc16_ccitt_false(const std::uint8_t* data, std::size_t len, std::uint16_t crc = kCrcInit);
 
 }  // namespace cdli::protocol

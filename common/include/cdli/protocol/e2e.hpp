@@ -29,7 +29,7 @@ struct SeqCounters {
   std::uint32_t accepted{0U};
   std::uint32_t duplicate{0U};
   std::uint32_t stale{0U};
-  std::uint32_t lost{0U};      // sequence numbers skipped inside the window
+  std::uint32_t lost{0U};  // sequence numbers skipped inside the window
   std::uint32_t resync{0U};
   std::uint32_t epoch_changes{0U};
 };

@@ -23,6 +23,7 @@
 //     and decode; the resolution is `scale`. role marks the E2E fields the codec fills itself.
 #pragma once
 
+// clang-format off
 #define CDLI_MESSAGES(M)                                                                          \
   M(EStop, 0x000U, 1U, 8U, false, kExplicitEpoch, 20.0, kPerHost,                                  \
     "Emergency stop broadcast. Every reel that sees it latches ESTOP and brakes. Classic CAN so "  \
@@ -57,7 +58,6 @@
   M(ParamResponse, 0x720U, 16U, 12U, true, kImplicitEpoch, 50.0, kPerBus,                          \
     "Parameter response from one node (ID = base + node).")
 
-// clang-format off
 #define CDLI_FIELDS_EStop(F)                                                                                     \
   F(sender,        u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 3.0, kSender, "0 bridge, 1 dashboard, 2 cli, 3 other") \
   F(reason,        u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 255.0, kData, "1 operator, 2 host safety, 3 watchdog, 4 self-test") \

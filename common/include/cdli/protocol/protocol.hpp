@@ -18,12 +18,15 @@ enum class WireType : std::uint8_t { u8, i8, u16, i16, u32, i32, f32 };
 [[nodiscard]] constexpr std::uint8_t wire_size(WireType w) {
   switch (w) {
     case WireType::u8:
-    case WireType::i8: return 1U;
+    case WireType::i8:
+      return 1U;
     case WireType::u16:
-    case WireType::i16: return 2U;
+    case WireType::i16:
+      return 2U;
     case WireType::u32:
     case WireType::i32:
-    case WireType::f32: return 4U;
+    case WireType::f32:
+      return 4U;
   }
   return 0U;
 }
@@ -34,13 +37,20 @@ enum class WireType : std::uint8_t { u8, i8, u16, i16, u32, i32, f32 };
 
 [[nodiscard]] constexpr const char* to_string(WireType w) {
   switch (w) {
-    case WireType::u8: return "u8";
-    case WireType::i8: return "i8";
-    case WireType::u16: return "u16";
-    case WireType::i16: return "i16";
-    case WireType::u32: return "u32";
-    case WireType::i32: return "i32";
-    case WireType::f32: return "f32";
+    case WireType::u8:
+      return "u8";
+    case WireType::i8:
+      return "i8";
+    case WireType::u16:
+      return "u16";
+    case WireType::i16:
+      return "i16";
+    case WireType::u32:
+      return "u32";
+    case WireType::i32:
+      return "i32";
+    case WireType::f32:
+      return "f32";
   }
   return "?";
 }
@@ -48,22 +58,34 @@ enum class WireType : std::uint8_t { u8, i8, u16, i16, u32, i32, f32 };
 // Raw integer range of a wire type, as doubles (exact for all of them).
 [[nodiscard]] constexpr double wire_min(WireType w) {
   switch (w) {
-    case WireType::i8: return -128.0;
-    case WireType::i16: return -32768.0;
-    case WireType::i32: return -2147483648.0;
-    case WireType::f32: return -3.4028234663852886e38;
-    default: return 0.0;
+    case WireType::i8:
+      return -128.0;
+    case WireType::i16:
+      return -32768.0;
+    case WireType::i32:
+      return -2147483648.0;
+    case WireType::f32:
+      return -3.4028234663852886e38;
+    default:
+      return 0.0;
   }
 }
 [[nodiscard]] constexpr double wire_max(WireType w) {
   switch (w) {
-    case WireType::u8: return 255.0;
-    case WireType::i8: return 127.0;
-    case WireType::u16: return 65535.0;
-    case WireType::i16: return 32767.0;
-    case WireType::u32: return 4294967295.0;
-    case WireType::i32: return 2147483647.0;
-    case WireType::f32: return 3.4028234663852886e38;
+    case WireType::u8:
+      return 255.0;
+    case WireType::i8:
+      return 127.0;
+    case WireType::u16:
+      return 65535.0;
+    case WireType::i16:
+      return 32767.0;
+    case WireType::u32:
+      return 4294967295.0;
+    case WireType::i32:
+      return 2147483647.0;
+    case WireType::f32:
+      return 3.4028234663852886e38;
   }
   return 0.0;
 }
@@ -116,14 +138,24 @@ enum class MsgId : std::uint8_t { CDLI_MESSAGES(CDLI_GEN_ENUM) kCount };
 
 inline constexpr std::size_t kMessageCount = static_cast<std::size_t>(MsgId::kCount);
 
-#define CDLI_GEN_MSG_SPEC(Name, id_base, id_count, dlc, fd, e2e, rate_hz, rate_per, doc)        \
-  MessageSpec{#Name, id_base, id_count, dlc, fd, E2e::e2e, rate_hz, RatePer::rate_per, doc,    \
-              kFields_##Name,                                                                 \
+#define CDLI_GEN_MSG_SPEC(Name, id_base, id_count, dlc, fd, e2e, rate_hz, rate_per, doc) \
+  MessageSpec{#Name,                                                                     \
+              id_base,                                                                   \
+              id_count,                                                                  \
+              dlc,                                                                       \
+              fd,                                                                        \
+              E2e::e2e,                                                                  \
+              rate_hz,                                                                   \
+              RatePer::rate_per,                                                         \
+              doc,                                                                       \
+              kFields_##Name,                                                            \
               static_cast<std::uint8_t>(sizeof(kFields_##Name) / sizeof(kFields_##Name[0]))},
 inline constexpr MessageSpec kMessages[kMessageCount] = {CDLI_MESSAGES(CDLI_GEN_MSG_SPEC)};
 #undef CDLI_GEN_MSG_SPEC
 
-[[nodiscard]] constexpr const MessageSpec& spec(MsgId id) { return kMessages[static_cast<std::size_t>(id)]; }
+[[nodiscard]] constexpr const MessageSpec& spec(MsgId id) {
+  return kMessages[static_cast<std::size_t>(id)];
+}
 
 // Byte offset of field i inside the payload.
 [[nodiscard]] constexpr std::size_t field_offset(const MessageSpec& m, std::size_t i) {
@@ -133,7 +165,9 @@ inline constexpr MessageSpec kMessages[kMessageCount] = {CDLI_MESSAGES(CDLI_GEN_
   }
   return off;
 }
-[[nodiscard]] constexpr std::size_t payload_used(const MessageSpec& m) { return field_offset(m, m.n_fields); }
+[[nodiscard]] constexpr std::size_t payload_used(const MessageSpec& m) {
+  return field_offset(m, m.n_fields);
+}
 
 // Number of scalar values (array fields count each element).
 [[nodiscard]] constexpr std::size_t value_count(const MessageSpec& m) {
@@ -210,24 +244,32 @@ static_assert(table_is_consistent(), "messages.def.hpp: layout, range, E2E or ID
 enum class CodecStatus : std::uint8_t {
   kOk = 0U,
   kUnknownId,
-  kWrongFormat,   // classic vs FD does not match the table
-  kWrongLength,   // DLC differs from the table
+  kWrongFormat,  // classic vs FD does not match the table
+  kWrongLength,  // DLC differs from the table
   kNodeOutOfRange,
-  kOutOfRange,    // a field value outside its physical range (or not finite)
-  kBadCrc,        // corrupted, wrong data ID, or protected with another epoch
+  kOutOfRange,  // a field value outside its physical range (or not finite)
+  kBadCrc,      // corrupted, wrong data ID, or protected with another epoch
   kBadValueCount,
 };
 
 [[nodiscard]] constexpr const char* to_string(CodecStatus s) {
   switch (s) {
-    case CodecStatus::kOk: return "ok";
-    case CodecStatus::kUnknownId: return "unknown-id";
-    case CodecStatus::kWrongFormat: return "wrong-format";
-    case CodecStatus::kWrongLength: return "wrong-dlc";
-    case CodecStatus::kNodeOutOfRange: return "node-out-of-range";
-    case CodecStatus::kOutOfRange: return "out-of-range";
-    case CodecStatus::kBadCrc: return "bad-crc";
-    case CodecStatus::kBadValueCount: return "bad-value-count";
+    case CodecStatus::kOk:
+      return "ok";
+    case CodecStatus::kUnknownId:
+      return "unknown-id";
+    case CodecStatus::kWrongFormat:
+      return "wrong-format";
+    case CodecStatus::kWrongLength:
+      return "wrong-dlc";
+    case CodecStatus::kNodeOutOfRange:
+      return "node-out-of-range";
+    case CodecStatus::kOutOfRange:
+      return "out-of-range";
+    case CodecStatus::kBadCrc:
+      return "bad-crc";
+    case CodecStatus::kBadValueCount:
+      return "bad-value-count";
   }
   return "unknown";
 }
@@ -263,11 +305,11 @@ struct Classified {
 // Encode `n` scalar values (in field order, arrays flattened) into a frame for `node`.
 // seq comes from the values; crc is computed (its value is ignored). `epoch` is the sender's
 // epoch for kImplicitEpoch messages and ignored otherwise.
-[[nodiscard]] CodecResult encode_values(const MessageSpec& m, std::uint8_t node, const double* values,
-                                        std::size_t n, std::uint16_t epoch, can::Frame& out);
+[[nodiscard]] CodecResult encode_values(const MessageSpec& m, std::uint8_t node, const double* values, std::size_t n,
+                                        std::uint16_t epoch, can::Frame& out);
 // Decode a frame already classified as `m`: checks format, DLC, CRC, then every range.
-[[nodiscard]] CodecResult decode_values(const MessageSpec& m, const can::Frame& in, std::uint16_t epoch,
-                                        double* values, std::size_t n);
+[[nodiscard]] CodecResult decode_values(const MessageSpec& m, const can::Frame& in, std::uint16_t epoch, double* values,
+                                        std::size_t n);
 // The same without the CRC check: for diagnostics tools that have not seen the epoch yet.
 [[nodiscard]] CodecResult decode_values_unchecked(const MessageSpec& m, const can::Frame& in, double* values,
                                                   std::size_t n);
@@ -285,10 +327,10 @@ template <typename T, std::size_t N>
 using Member = std::conditional_t<N == 1U, T, std::array<T, N>>;
 
 #define CDLI_GEN_MEMBER(name, wire, ctype, count, ...) Member<ctype, count> name{};
-#define CDLI_GEN_STRUCT(Name, ...)                                    \
-  struct Name {                                                       \
-    static constexpr MsgId kId = MsgId::Name;                         \
-    CDLI_FIELDS_##Name(CDLI_GEN_MEMBER)                               \
+#define CDLI_GEN_STRUCT(Name, ...)            \
+  struct Name {                               \
+    static constexpr MsgId kId = MsgId::Name; \
+    CDLI_FIELDS_##Name(CDLI_GEN_MEMBER)       \
   };
 CDLI_MESSAGES(CDLI_GEN_STRUCT)
 #undef CDLI_GEN_STRUCT
@@ -323,9 +365,13 @@ constexpr void get(const double*& v, T& x) {
 
 #define CDLI_GEN_PUT(name, ...) detail::put(v, msg.name);
 #define CDLI_GEN_GET(name, ...) detail::get(v, msg.name);
-#define CDLI_GEN_CONV(Name, ...)                                                   \
-  inline void to_values(const Name& msg, double* v) { CDLI_FIELDS_##Name(CDLI_GEN_PUT) } \
-  inline void from_values(const double* v, Name& msg) { CDLI_FIELDS_##Name(CDLI_GEN_GET) }
+#define CDLI_GEN_CONV(Name, ...)                        \
+  inline void to_values(const Name& msg, double* v) {   \
+    CDLI_FIELDS_##Name(CDLI_GEN_PUT)                    \
+  }                                                     \
+  inline void from_values(const double* v, Name& msg) { \
+    CDLI_FIELDS_##Name(CDLI_GEN_GET)                    \
+  }
 CDLI_MESSAGES(CDLI_GEN_CONV)
 #undef CDLI_GEN_CONV
 #undef CDLI_GEN_GET
@@ -363,7 +409,14 @@ enum class SetpointMode : std::uint8_t { kDisabled = 0U, kTrack, kHoldMinimum, k
 enum class Command : std::uint8_t { kClearFaults = 1U, kArm, kDisarm, kSetLengthOffset, kReboot, kSelfTest };
 enum class Sender : std::uint8_t { kBridge = 0U, kDashboard, kCli, kOther };
 enum class ParamOp : std::uint8_t { kGet = 1U, kSet, kSave };
-enum class ParamResult : std::uint8_t { kOk = 0U, kUnknownId, kOutOfRange, kReadOnly, kStorageError, kRefusedWhileArmed };
+enum class ParamResult : std::uint8_t {
+  kOk = 0U,
+  kUnknownId,
+  kOutOfRange,
+  kReadOnly,
+  kStorageError,
+  kRefusedWhileArmed
+};
 
 enum FaultBit : std::uint16_t {
   kFaultOverTension = 1U << 0U,

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# `make demo`: the main job as far as it exists. Today: the protocol and its bus load, then a
+# live round trip of real protocol frames over the UDP CAN bus (loopback multicast, TTL 0):
+# a capture is encoded by the codec, sent by one process, received and decoded by another.
+set -euo pipefail
+dir=${1:-build/release}
+tool="$dir/host/cdli-can"
+out="$dir/demo"
+mkdir -p "$out"
+bus=udp:239.255.0.1:47000
+
+echo "== the CAN FD message set (common/include/cdli/protocol/messages.def.hpp)"
+"$tool" table
+
+echo
+echo "== worst-case bus load of the shipped schedule"
+"$tool" busload --png "$out/busload.png" | tee "$out/busload.md"
+
+echo
+echo "== live: one bus cycle's frames over $bus"
+epoch_bridge=0x5A17
+epoch_reel=0x0C01
+{
+  "$tool" encode HostHeartbeat --node 0 --iface demo epoch=$epoch_bridge state=4 flags=1 seq=0
+  for n in 0 1 2 3; do
+    "$tool" encode NodeHeartbeat --node $n --iface demo fw_version=0x000100 config_hash=0xC0FFEE epoch=$epoch_reel state=4 uptime_s=12 seq=0
+  done
+  "$tool" encode TensionSetpoints --epoch $epoch_bridge --iface demo mode=1 reel_mask=15 cycle=1 \
+    tension_N=120.5,180,95.25,240,0,0,0,0 seq=1
+  for n in 0 1 2 3; do
+    "$tool" encode ReelStatus --node $n --epoch $epoch_reel --iface demo tension_N=$((100 + 20 * n)).5 \
+      length_m=1.$((2 + n))5 velocity_mps=0.01 state=4 faults=0 setpoint_seq=1 seq=1
+  done
+  "$tool" encode EStop --iface demo sender=1 reason=1 platform_mask=255 epoch=0x0D0D seq=0
+} > "$out/cycle.log"
+
+"$tool" dump "$bus" --decode > "$out/received.log" &
+dump_pid=$!
+trap 'kill $dump_pid 2>/dev/null || true' EXIT
+sleep 0.5
+"$tool" send "$bus" "$out/cycle.log"
+sleep 0.5
+kill "$dump_pid" 2>/dev/null || true
+wait "$dump_pid" 2>/dev/null || true
+trap - EXIT
+sent=$(wc -l < "$out/cycle.log")
+got=$(wc -l < "$out/received.log")
+cat "$out/received.log"
+echo
+echo "demo: $got of $sent frames received and decoded by a second process"
+echo "demo: outputs in $out/ (cycle.log: candump capture, received.log: decoded, busload.png/.md)"
+[ "$got" -eq "$sent" ] || { echo "demo: frames were lost" >&2; exit 1; }
