@@ -9,3 +9,7 @@ target_link_libraries(test_udp_bus PRIVATE cdli_canport GTest::gtest_main)
 # machine and for ASan+UBSan.
 gtest_discover_tests(test_udp_bus PROPERTIES TIMEOUT 120)
 include(socketcan.cmake)
+
+add_executable(test_port_errors test_port_errors.cpp)
+target_link_libraries(test_port_errors PRIVATE cdli_canport GTest::gtest_main)
+gtest_discover_tests(test_port_errors)

@@ -398,11 +398,11 @@ int open_raw_socket(const std::string& ifname, std::string* error) {
   }
   const int err = errno;
   if (err == EAFNOSUPPORT) {
-    *error = "socketcan: this kernel has no CAN support (socket(AF_CAN) failed: " + errno_text(err) +
+    *error = "socketcan: cannot open '" + ifname + "': this kernel has no CAN support (socket(AF_CAN) failed: " + errno_text(err) +
              "): load it with `modprobe can can-raw` (and `modprobe vcan` for a virtual bus), or use " + kUdpFallback +
              " instead";
   } else if (err == EPROTONOSUPPORT) {
-    *error = "socketcan: the kernel has AF_CAN but no raw CAN protocol (" + errno_text(err) +
+    *error = "socketcan: cannot open '" + ifname + "': the kernel has AF_CAN but no raw CAN protocol (" + errno_text(err) +
              "): load it with `modprobe can-raw`, or use " + kUdpFallback + " instead";
   } else {
     *error = "socketcan: socket(AF_CAN, SOCK_RAW, CAN_RAW) for '" + ifname + "' failed: " + errno_text(err);
