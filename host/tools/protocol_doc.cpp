@@ -142,6 +142,11 @@ std::string protocol_markdown() {
       s += " |\n";
     }
   }
+  s += "\n## Fault bits (`ReelStatus.faults`, `ReelTelemetry.first_fault`)\n\n| bit | fault |\n|---|---|\n";
+  for (unsigned b = 0U; b < 16U; ++b) {
+    (void)std::snprintf(line, sizeof(line), "| %u | %s |\n", b, kFaultBitNames[b]);
+    s += line;
+  }
   s += "\n## Bus load\n\nFrom `cdli-can busload` (the same numbers a test asserts).\n\n";
   s += busload_report(BitRates{}, false);
   return s;

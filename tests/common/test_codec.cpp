@@ -198,7 +198,7 @@ TEST(Codec, TypedReelStatusRoundTripsWithUnitsAndResolution) {
   s.length_m = 3.141592;
   s.velocity_mps = -1.2345F;
   s.state = static_cast<std::uint8_t>(ReelState::kActive);
-  s.faults = kFaultSlack | kFaultEncoder;
+  s.faults = kFaultTensionLow | kFaultEncoder;
   s.setpoint_seq = 77;
   s.seq = 9;
   Frame f;
@@ -211,7 +211,7 @@ TEST(Codec, TypedReelStatusRoundTripsWithUnitsAndResolution) {
   EXPECT_NEAR(o.tension_N, 1234.56F, 0.025F);
   EXPECT_NEAR(o.length_m, 3.141592, 0.5e-6);
   EXPECT_NEAR(o.velocity_mps, -1.2345F, 0.5e-4F);
-  EXPECT_EQ(o.faults, kFaultSlack | kFaultEncoder);
+  EXPECT_EQ(o.faults, kFaultTensionLow | kFaultEncoder);
   EXPECT_EQ(o.setpoint_seq, 77U);
   // The wire bytes are the documented layout: tension raw 24691 (0x6073) little-endian at byte 0.
   EXPECT_EQ(f.data[0], 0x73U);

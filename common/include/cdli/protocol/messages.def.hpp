@@ -76,7 +76,7 @@
 
 #define CDLI_FIELDS_ReelCommand(F)                                                                               \
   F(sender,  u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 3.0, kSender, "0 bridge, 1 dashboard, 2 cli") \
-  F(command, u8,  std::uint8_t,  1, 1.0, 0.0, "", 1.0, 6.0, kData, "1 clear faults, 2 arm, 3 disarm, 4 set length offset, 5 reboot, 6 self-test") \
+  F(command, u8,  std::uint8_t,  1, 1.0, 0.0, "", 1.0, 6.0, kData, "1 clear faults, 2 arm (idle to pretension), 3 disarm (to idle), 4 set length offset, 5 reboot, 6 self-test") \
   F(arg,     i32, std::int32_t,  1, 1.0, 0.0, "", -2147483647.0, 2147483647.0, kData, "command argument: cable-length offset in um for command 4, else 0") \
   F(seq,     u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 255.0, kSeq, "sequence counter, per sender") \
   F(crc,     u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kCrc, "CRC-16/CCITT-FALSE, see E2E")
@@ -99,7 +99,7 @@
   F(tension_N,    u16, float,         1, 0.05,   0.0, "N",   0.0, 3000.0, kData, "measured cable tension") \
   F(length_m,     i32, double,        1, 1e-6,   0.0, "m",   -100.0, 100.0, kData, "cable length from the homed encoder") \
   F(velocity_mps, i16, float,         1, 1e-4,   0.0, "m/s", -3.2, 3.2, kData, "cable velocity, positive paying out") \
-  F(state,        u8,  std::uint8_t,  1, 1.0,    0.0, "",    0.0, 7.0, kData, "ReelState: 0 boot, 1 self-test, 2 disarmed, 3 armed, 4 active, 5 safe stop, 6 fault, 7 e-stop") \
+  F(state,        u8,  std::uint8_t,  1, 1.0,    0.0, "",    0.0, 7.0, kData, "ReelState: 0 boot, 1 self-test, 2 idle, 3 pretension, 4 active, 5 timeout, 6 fault, 7 e-stop (5-7 latched)") \
   F(faults,       u16, std::uint16_t, 1, 1.0,    0.0, "",    0.0, 65535.0, kData, "active fault bits (FaultBit)") \
   F(setpoint_seq, u8,  std::uint8_t,  1, 1.0,    0.0, "",    0.0, 255.0, kData, "seq of the last accepted TensionSetpoints") \
   F(seq,          u8,  std::uint8_t,  1, 1.0,    0.0, "",    0.0, 255.0, kSeq, "sequence counter") \
@@ -135,7 +135,7 @@
   F(fw_version,  u32, std::uint32_t, 1, 1.0, 0.0, "", 0.0, 4294967295.0, kData, "major << 16 | minor << 8 | patch") \
   F(config_hash, u32, std::uint32_t, 1, 1.0, 0.0, "", 0.0, 4294967295.0, kData, "FNV-1a of the node's parameter set") \
   F(epoch,       u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kEpoch, "epoch of this node's frames (new at each boot)") \
-  F(state,       u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 7.0, kData, "ReelState for reels; 0 boot / 4 active for sensors") \
+  F(state,       u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 7.0, kData, "ReelState for reels; 0 boot or 4 active for sensor nodes") \
   F(uptime_s,    u16, std::uint16_t, 1, 1.0, 0.0, "s", 0.0, 65535.0, kData, "seconds since boot (saturating)") \
   F(seq,         u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 255.0, kSeq, "sequence counter") \
   F(crc,         u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kCrc, "CRC-16/CCITT-FALSE, see E2E")

@@ -404,7 +404,8 @@ template <typename T>
 
 // ---- enumerations the fields refer to ----
 
-enum class ReelState : std::uint8_t { kBoot = 0U, kSelfTest, kDisarmed, kArmed, kActive, kSafeStop, kFault, kEStop };
+// Reel states (the reel-firmware issue): TIMEOUT, FAULT and ESTOP are latched.
+enum class ReelState : std::uint8_t { kBoot = 0U, kSelfTest, kIdle, kPretension, kActive, kTimeout, kFault, kEStop };
 enum class SetpointMode : std::uint8_t { kDisabled = 0U, kTrack, kHoldMinimum, kControlledStop };
 enum class Command : std::uint8_t { kClearFaults = 1U, kArm, kDisarm, kSetLengthOffset, kReboot, kSelfTest };
 enum class Sender : std::uint8_t { kBridge = 0U, kDashboard, kCli, kOther };
@@ -418,24 +419,32 @@ enum class ParamResult : std::uint8_t {
   kRefusedWhileArmed
 };
 
+// Active fault bits of ReelStatus.faults; the first one to latch and its detail code travel in
+// ReelTelemetry.first_fault / fault_reason.
 enum FaultBit : std::uint16_t {
-  kFaultOverTension = 1U << 0U,
-  kFaultSlack = 1U << 1U,
-  kFaultOverCurrent = 1U << 2U,
-  kFaultOverTemperature = 1U << 3U,
-  kFaultDriver = 1U << 4U,
-  kFaultEncoder = 1U << 5U,
-  kFaultTensionSensor = 1U << 6U,
-  kFaultSetpointTimeout = 1U << 7U,
-  kFaultHostHeartbeat = 1U << 8U,
-  kFaultLoopOverrun = 1U << 9U,
-  kFaultPeriodMisses = 1U << 10U,
-  kFaultEStopInput = 1U << 11U,
-  kFaultSelfTest = 1U << 12U,
-  kFaultOverSpeed = 1U << 13U,
-  kFaultBusVoltage = 1U << 14U,
-  kFaultConfig = 1U << 15U,
+  kFaultTensionLow = 1U << 0U,     // below tau_min (slack)
+  kFaultTensionHigh = 1U << 1U,    // above tau_max
+  kFaultTensionSensor = 1U << 2U,  // out of range, at a rail, stuck, or not a number
+  kFaultOverCurrent = 1U << 3U,
+  kFaultLengthRange = 1U << 4U,     // cable length outside its configured range
+  kFaultCableCut = 1U << 5U,        // tension collapse under command, or drum over-speed
+  kFaultTensionCurrent = 1U << 6U,  // tension inconsistent with the motor current
+  kFaultOverTemperature = 1U << 7U,
+  kFaultBusVoltage = 1U << 8U,
+  kFaultDriver = 1U << 9U,  // the driver's fault pin
+  kFaultEncoder = 1U << 10U,
+  kFaultSetpointTimeout = 1U << 11U,  // no valid new setpoint within the timeout
+  kFaultLoopTiming = 1U << 12U,       // a run of control periods outside the window, or overruns
+  kFaultEStop = 1U << 13U,            // hardwired input or the CAN broadcast
+  kFaultSelfTest = 1U << 14U,
+  kFaultConfig = 1U << 15U,  // parameter CRC or version mismatch: defaults loaded
 };
+
+// Bit i's name, for tools and docs.
+inline constexpr const char* kFaultBitNames[16] = {
+    "tension-low",     "tension-high",     "tension-sensor", "over-current", "length-range", "cable-cut",
+    "tension-current", "over-temperature", "bus-voltage",    "driver",       "encoder",      "setpoint-timeout",
+    "loop-timing",     "e-stop",           "self-test",      "config"};
 
 // Node indices on a platform's bus(es).
 inline constexpr std::uint8_t kReelsPerPlatform = 8U;
