@@ -19,6 +19,7 @@ enable_testing()
 find_package(GTest REQUIRED)
 
 add_subdirectory(common)
+add_subdirectory(firmware)
 add_subdirectory(boards/linux)
 add_subdirectory(host)
 add_subdirectory(tests)
