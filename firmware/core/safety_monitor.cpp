@@ -38,6 +38,7 @@ void SafetyMonitor::configure(const SafetyParams& p, float control_period_s) {
   temp_.need = ticks(p.debounce_slow_s, control_period_s);
   consistency_.need = ticks(p.debounce_slow_s, control_period_s);
   settle_ticks_ = ticks(p.settle_s, control_period_s);
+  ref_decay_ = (p.cut_ref_decay_s > 0.0F) ? std::exp(-control_period_s / p.cut_ref_decay_s) : 0.0F;
 }
 
 void SafetyMonitor::trip(std::uint16_t bit, FaultReason reason) {
@@ -67,11 +68,17 @@ std::uint16_t SafetyMonitor::update(const SafetyInputs& in) {
   const bool low = in.energised && settled && (in.tension_N < (p_.tension_min_N - p_.tension_low_margin_N));
   const bool high = in.tension_N > (p_.tension_max_N + p_.tension_high_margin_N);
   const bool current = fabs_f(in.current_meas_A) > (p_.max_current_A + p_.current_margin_A);
-  const bool length = (in.length_m < p_.length_min_m) || (in.length_m > p_.length_max_m);
-  // A cut cable: the tension collapses while a real tension is commanded (no settle wait: a
-  // cut in the first 200 ms after arming is as dangerous), or the drum runs away.
-  const bool collapse =
-      in.energised && (in.command_N >= p_.cut_min_command_N) && (in.tension_N < (p_.cut_fraction * in.command_N));
+  const bool length = in.length_known && ((in.length_m < p_.length_min_m) || (in.length_m > p_.length_max_m));
+  // A cut cable: the tension collapses below a fraction of what the cable held a moment ago
+  // while a real tension is commanded (no settle wait: a cut just after arming is as
+  // dangerous), or the drum runs away.
+  if (std::isfinite(in.tension_N)) {
+    const float decayed = taut_ref_N_ * ref_decay_;
+    taut_ref_N_ = (in.tension_N > decayed) ? in.tension_N : decayed;
+  }
+  const float held_N = (taut_ref_N_ < in.command_N) ? taut_ref_N_ : in.command_N;
+  const bool collapse = in.energised && (in.command_N >= p_.cut_min_command_N) && (held_N >= p_.cut_min_command_N) &&
+                        (in.tension_N < (p_.cut_fraction * held_N));
   const bool speed = fabs_f(in.velocity_mps) > p_.max_speed_mps;
   const bool accel = fabs_f(in.accel_mps2) > p_.max_accel_mps2;
   const float tension_from_current_N =

@@ -21,8 +21,13 @@ struct SafetyParams {
   float length_max_m{9.0F};
   float max_speed_mps{3.1F};  // 5000 rpm through the gearbox and drum
   float max_accel_mps2{200.0F};
-  float cut_fraction{0.25F};        // tension below this fraction of the command ...
-  float cut_min_command_N{150.0F};  // ... while the command is at least this: a cut cable
+  // A cut cable: the tension falls below cut_fraction of what the cable held a moment ago
+  // (a peak that decays with cut_ref_decay_s) and of the command, while the command is at
+  // least cut_min_command_N. Comparing with the recent peak, not the command alone, keeps a
+  // commanded step up (tension still rising) from looking like a cut.
+  float cut_fraction{0.25F};
+  float cut_min_command_N{150.0F};
+  float cut_ref_decay_s{0.020F};
   float max_temperature_C{85.0F};
   float bus_voltage_min_V{200.0F};
   float bus_voltage_max_V{380.0F};
@@ -49,6 +54,7 @@ struct SafetyInputs {
   float current_cmd_A{0.0F};
   float current_meas_A{0.0F};
   float length_m{1.0F};
+  bool length_known{true};  // false until homed: a relative encoder's length means nothing before
   float velocity_mps{0.0F};
   float accel_mps2{0.0F};
   float temperature_C{25.0F};
@@ -119,6 +125,8 @@ class SafetyMonitor {
 
   SafetyParams p_{};
   std::uint16_t settle_ticks_{0U};
+  float ref_decay_{0.99F};  // per tick
+  float taut_ref_N_{0.0F};  // the decaying recent peak of the measured tension
   std::uint16_t energised_ticks_{0U};
   Debounce low_{}, high_{}, sensor_{}, current_{}, length_{}, cut_{}, speed_{}, accel_{}, consistency_{}, temp_{},
       voltage_{}, driver_{};

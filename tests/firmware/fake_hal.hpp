@@ -21,11 +21,15 @@ class FakeClock final : public fw::hal::Clock {
 class FakeAdc final : public fw::hal::TensionAdc {
  public:
   bool read_counts(std::uint16_t& c) override {
-    c = counts;
+    // A real bridge is never noise-free: dither one count so the stuck detector stays quiet.
+    flip = dither && !flip;
+    c = static_cast<std::uint16_t>(counts + (flip ? 1U : 0U));
     return ok;
   }
   std::uint16_t counts{0U};
   bool ok{true};
+  bool dither{true};
+  bool flip{false};
 };
 
 class FakeEncoder final : public fw::hal::Encoder {

@@ -17,7 +17,7 @@ struct Rig {
   FakeStorage storage;
   FakeReset reset;
   FakeEStop estop;
-  hal::BoardFacts facts{"fake", 200U, 0.05F, 3U, 600U, false, 12U};
+  hal::BoardFacts facts{"fake", 200U, 0.05F, 3U, 600U, false, 12U, 1.0F};
   hal::Hal hal{clock, can, adc, enc, motor, wd, storage, reset, estop, facts};
   SensorSample zero{true, 20U, 10.0F};
 };

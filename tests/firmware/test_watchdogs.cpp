@@ -74,9 +74,11 @@ FWTEST(PeriodMonitor, IsolatedMissesAreCountedButOnlyARunTrips) {
   FW_EXPECT(m.tripped());
 }
 
-FWTEST(PeriodMonitor, LinuxWindowAThreeMillisecondStallStillTrips) {
-  // Linux board: 1 kHz, a wide window for the scheduler's floor, but a stall trips at once.
-  PeriodMonitor m(1000U, 0.5F, 20U, 2500U);
+FWTEST(PeriodMonitor, LinuxWindowAThreeMillisecondStallIsAMissAndARunOfThemTrips) {
+  // The Linux board's facts (boards/linux/board_facts.hpp): 1 kHz, +-50 %, 10 consecutive
+  // misses, a single period over 25 ms trips at once. The scheduler jitter measured here stays
+  // inside the window; a 3 ms stall is outside it.
+  PeriodMonitor m(1000U, 0.5F, 10U, 25000U);
   std::uint32_t t = 0U;
   (void)m.on_tick(t);
   for (int i = 0; i < 50; ++i) {
@@ -84,10 +86,24 @@ FWTEST(PeriodMonitor, LinuxWindowAThreeMillisecondStallStillTrips) {
     (void)m.on_tick(t);
   }
   FW_EXPECT(!m.tripped());
+  FW_EXPECT_EQ(m.misses(), 0U);
   t += 3000U;
   (void)m.on_tick(t);
-  FW_EXPECT(m.tripped());
+  FW_EXPECT_EQ(m.misses(), 1U);  // the stall is seen...
+  FW_EXPECT(!m.tripped());       // ...but one stall alone is the floor of this kernel
+  for (int i = 0; i < 9; ++i) {
+    t += 3000U;
+    (void)m.on_tick(t);
+  }
+  FW_EXPECT(m.tripped());  // ten in a row: the loop is not keeping time
   FW_EXPECT_EQ(m.max_period_us(), 3000U);
+}
+
+FWTEST(PeriodMonitor, OneStallLongerThanTheStallLimitTripsAtOnce) {
+  PeriodMonitor m(1000U, 0.5F, 10U, 25000U);
+  (void)m.on_tick(0U);
+  (void)m.on_tick(30000U);
+  FW_EXPECT(m.tripped());
 }
 
 FWTEST(PeriodMonitor, PeriodAcrossThe32BitWrapIsMeasuredRight) {

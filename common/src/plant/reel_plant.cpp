@@ -125,7 +125,10 @@ void ReelPlant::substep(double h_s, double current_alpha) {
   const double static_N = force_per_Nm_ * p_.static_friction_Nm;
 
   double v_next = 0.0;
-  if (stuck_) {
+  if (brake_engaged_) {
+    // The spring brake holds the drum: no motion, whatever the current and the tension.
+    stuck_ = true;
+  } else if (stuck_) {
     // Karnopp: the shaft stays stuck while the applied force is inside the static band; at
     // breakaway the friction drops to the Coulomb level (static > Coulomb gives the slip).
     if (std::fabs(applied_N) > static_N) {

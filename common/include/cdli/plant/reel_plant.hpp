@@ -103,6 +103,9 @@ class ReelPlant {
   [[nodiscard]] const ReelPlantParams& params() const { return p_; }
 
   // Fault injection.
+  // The spring brake on the motor shaft (engaged = the drum cannot turn).
+  void set_brake(bool engaged) { brake_engaged_ = engaged; }
+  [[nodiscard]] bool brake_engaged() const { return brake_engaged_; }
   void cut_cable() { cut_ = true; }
   void freeze_adc(bool on);  // the ADC keeps returning the last conversion
   enum class AdcRail : std::uint8_t { kNone = 0U, kLow, kHigh };
@@ -132,6 +135,7 @@ class ReelPlant {
   double temperature_C_;
   double bus_voltage_V_;
   bool stuck_{true};
+  bool brake_engaged_{false};
   bool cut_{false};
   bool adc_frozen_{false};
   AdcRail rail_{AdcRail::kNone};

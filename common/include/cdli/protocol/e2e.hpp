@@ -40,7 +40,8 @@ class SeqChecker {
   // max_delta: largest accepted step (1 = no loss tolerated). resync_run: consecutive in-order
   // frames outside the window after which the stream is re-acquired (a sender that lost many
   // frames must not be locked out until its counter wraps).
-  constexpr explicit SeqChecker(std::uint8_t max_delta = 8U, std::uint8_t resync_run = 3U)
+  constexpr SeqChecker() : SeqChecker(8U, 3U) {}
+  constexpr explicit SeqChecker(std::uint8_t max_delta, std::uint8_t resync_run = 3U)
       : max_delta_{max_delta}, resync_run_{resync_run} {}
 
   [[nodiscard]] SeqVerdict check(std::uint8_t seq);
@@ -66,8 +67,8 @@ class SeqChecker {
 // Receiver state of one stream: the sender's current epoch plus its sequence rules.
 class E2eStream {
  public:
-  constexpr explicit E2eStream(std::uint8_t max_delta = 8U, std::uint8_t resync_run = 3U)
-      : seq_{max_delta, resync_run} {}
+  constexpr E2eStream() : E2eStream(8U, 3U) {}
+  constexpr E2eStream(std::uint8_t max_delta, std::uint8_t resync_run) : seq_{max_delta, resync_run} {}
 
   // A heartbeat (or another explicit-epoch frame) announced `epoch`; a change restarts the
   // sequence rules. Returns true when the epoch changed.

@@ -1,0 +1,191 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "reel/linux_board.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+namespace cdli::board {
+
+namespace {
+
+std::uint64_t mono_ns() {
+  timespec ts{};
+  (void)clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (static_cast<std::uint64_t>(ts.tv_sec) * 1000000000ULL) + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+std::string errno_text(int e) {
+  return std::string(std::strerror(e));
+}
+
+fw::hal::ResetCause parse_cause(const char* s) {
+  if (std::strncmp(s, "watchdog", 8) == 0) return fw::hal::ResetCause::kWatchdog;
+  if (std::strncmp(s, "software", 8) == 0) return fw::hal::ResetCause::kSoftware;
+  return fw::hal::ResetCause::kPowerOn;
+}
+
+// Written from the watchdog thread just before the "reset": open/write/close only.
+void write_cause(const std::string& path, const char* cause) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    return;
+  }
+  const ssize_t n = ::write(fd, cause, std::strlen(cause));
+  (void)n;
+  (void)::close(fd);
+}
+
+}  // namespace
+
+std::uint32_t LinuxBoard::Clock::now_us() {
+  return static_cast<std::uint32_t>(mono_ns() / 1000ULL);
+}
+
+void LinuxBoard::Watchdog::kick() {
+  last_kick_ns.store(mono_ns(), std::memory_order_relaxed);
+}
+
+bool LinuxBoard::FileStorage::read(std::size_t off, std::uint8_t* d, std::size_t n) {
+  if ((fd < 0) || ((off + n) > size())) return false;
+  std::memset(d, 0xFF, n);  // erased flash reads as 0xFF; a short file is erased space
+  const ssize_t r = ::pread(fd, d, n, static_cast<off_t>(off));
+  return r >= 0;
+}
+
+bool LinuxBoard::FileStorage::write(std::size_t off, const std::uint8_t* d, std::size_t n) {
+  if ((fd < 0) || ((off + n) > size())) return false;
+  const ssize_t w = ::pwrite(fd, d, n, static_cast<off_t>(off));
+  return (w == static_cast<ssize_t>(n)) && (::fdatasync(fd) == 0);
+}
+
+LinuxBoard::LinuxBoard() = default;
+
+LinuxBoard::~LinuxBoard() {
+  stop_.store(true);
+  if (wd_thread_.joinable()) {
+    wd_thread_.join();
+  }
+  if (hil_ != nullptr) {
+    (void)::munmap(hil_, hil_bytes_);
+  }
+  if (storage_.fd >= 0) {
+    (void)::close(storage_.fd);
+  }
+}
+
+std::string LinuxBoard::open(const LinuxBoardOptions& opt) {
+  auto port = can::open_port(opt.bus);
+  if (!port.port) {
+    return port.error;
+  }
+  can_ = std::move(port.port);
+
+  storage_.fd = ::open(opt.storage_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (storage_.fd < 0) {
+    return "cannot open the parameter file '" + opt.storage_path + "': " + errno_text(errno) +
+           " (pass a writable path with --params)";
+  }
+  reset_path_ = opt.storage_path + ".reset";
+  {
+    char buf[16] = {};
+    const int fd = ::open(reset_path_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+      const ssize_t n = ::read(fd, buf, sizeof(buf) - 1U);
+      (void)n;
+      (void)::close(fd);
+    }
+    reset_.why = parse_cause(buf);
+    write_cause(reset_path_, "power-on");  // the next start is a power-on unless told otherwise
+  }
+
+  if (opt.hil.empty()) {
+    plant_ = std::make_unique<plant::ReelPlant>(plant::ReelPlantParams{});
+    // A taut cable at rest, held by the brake, as a reel is found at power-on.
+    plant_->reset(opt.plant_far_end_m, 40.0);
+    io_.actuators.brake = 1U;
+    io_.sensors.encoder_ok = 1U;
+  } else {
+    const std::string name = "/cdli-hil-" + opt.hil;
+    const int fd = ::shm_open(name.c_str(), O_RDWR, 0);
+    if (fd < 0) {
+      return "cannot open the HIL region " + name + ": " + errno_text(errno) +
+             " (start the simulator first, or omit --hil to use the built-in plant)";
+    }
+    hil_bytes_ = sizeof(HilRegion);
+    void* p = ::mmap(nullptr, hil_bytes_, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    (void)::close(fd);
+    if (p == MAP_FAILED) {
+      return "cannot map the HIL region " + name + ": " + errno_text(errno);
+    }
+    hil_ = static_cast<HilRegion*>(p);
+    if ((hil_->magic != kHilMagic) || (hil_->version != kHilVersion) || (opt.hil_index >= hil_->slots)) {
+      return "the HIL region " + name + " has another layout or fewer slots (simulator and cdli-reel differ)";
+    }
+    hil_index_ = opt.hil_index;
+  }
+  estop_.io_ = &io_;
+  before_poll(0.0);
+
+  hal_ = std::make_unique<fw::hal::Hal>(
+      fw::hal::Hal{clock_, *can_, adc_, enc_, motor_, wd_, storage_, reset_, estop_, linux_board::kFacts});
+  watchdog_ms_ = opt.watchdog_ms;
+  wd_.kick();
+  wd_thread_ = std::thread([this] { watchdog_loop(); });
+  return {};
+}
+
+void LinuxBoard::watchdog_loop() {
+  while (!stop_.load()) {
+    timespec ts{0, 10 * 1000 * 1000};
+    (void)nanosleep(&ts, nullptr);
+    const std::uint64_t age_ns = mono_ns() - wd_.last_kick_ns.load(std::memory_order_relaxed);
+    if (age_ns > static_cast<std::uint64_t>(watchdog_ms_) * 1000000ULL) {
+      // What the IWDG does: a reset. The process restarts itself and reports the cause.
+      write_cause(reset_path_, "watchdog");
+      static const char kMsg[] = "cdli-reel: hardware watchdog expired, resetting\n";
+      const ssize_t n = ::write(2, kMsg, sizeof(kMsg) - 1U);
+      (void)n;
+      ::_exit(75);
+    }
+  }
+}
+
+void LinuxBoard::before_poll(double dt_s) {
+  if (plant_) {
+    plant_->set_current_command_A((io_.actuators.enable != 0U) ? io_.actuators.current_cmd_A : 0.0);
+    plant_->set_brake(io_.actuators.brake != 0U);
+    if (dt_s > 0.0) {
+      (void)plant_->step(dt_s);
+    }
+    io_.sensors.adc_counts = plant_->adc_counts();
+    io_.sensors.encoder_count = plant_->encoder_count();
+    io_.sensors.measured_current_A = static_cast<float>(plant_->measured_current_A());
+    io_.sensors.temperature_C = static_cast<float>(plant_->temperature_C());
+    io_.sensors.bus_voltage_V = static_cast<float>(plant_->bus_voltage_V());
+    return;
+  }
+  if (hil_ != nullptr) {
+    HilSlot& s = hil_->slot[hil_index_];
+    if (!seqlock_read(s.sensors_seq, s.sensors, io_.sensors)) {
+      ++hil_misses_;  // the simulator was writing: keep the last good sample
+    }
+  }
+}
+
+void LinuxBoard::after_poll() {
+  ++tick_;
+  io_.actuators.tick = tick_;
+  if (hil_ != nullptr) {
+    HilSlot& s = hil_->slot[hil_index_];
+    seqlock_write(s.actuators_seq, s.actuators, io_.actuators);
+  }
+}
+
+}  // namespace cdli::board
