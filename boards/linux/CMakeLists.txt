@@ -22,7 +22,7 @@ if(TARGET cdli_plant)
   # enforce) that nothing allocates after init.
   add_library(cdli_alloc_guard OBJECT reel/alloc_guard.cpp)
   target_include_directories(cdli_alloc_guard PUBLIC .)
-  set(CDLI_ALLOC_WRAP -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free)
+  set(CDLI_ALLOC_WRAP -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free CACHE INTERNAL "")
 
   add_executable(cdli-reel reel/reel_main.cpp $<TARGET_OBJECTS:cdli_alloc_guard>)
   target_link_libraries(cdli-reel PRIVATE cdli_linux_board)

@@ -226,7 +226,12 @@ void ReelController::task_control() {
   // Limits.
   SafetyInputs in{};
   in.energised = is_energised(sm_.state());
-  in.tension_valid = converted && ts.valid();
+  // A slack cable reads 0 N, clamped at the ADC's low rail, and a clamped reading cannot vary:
+  // neither is a sensor fault by itself (a persistent slack while energised is tension-low).
+  // The high rail, a NaN and a stuck mid-scale reading are.
+  const bool at_low_rail = (ts.status & TensionSignal::kRailLow) != 0U;
+  const auto ignored = static_cast<std::uint8_t>(TensionSignal::kRailLow | (at_low_rail ? TensionSignal::kStuck : 0U));
+  in.tension_valid = converted && ((ts.status & static_cast<std::uint8_t>(~ignored)) == 0U);
   in.tension_N = ts.filtered_N;
   in.command_N = snap_.command_N;
   in.current_cmd_A = snap_.current_cmd_A;
@@ -286,7 +291,10 @@ void ReelController::drive_outputs(std::uint32_t now_us, float dt_s) {
       const auto held_us = static_cast<std::uint32_t>(now_us - safe_since_us_);
       const bool hold = !brake_now && (static_cast<float>(held_us) * 1.0e-6F < params_.safe_hold_time_s);
       if (hold) {
-        command_N = params_.pretension_N;
+        // Ramp from the last command down to tau_min.
+        const float step_N = params_.safe_ramp_N_per_s * dt_s;
+        command_N =
+            (snap_.command_N - step_N > params_.pretension_N) ? (snap_.command_N - step_N) : params_.pretension_N;
         energise = true;
         limit_A = (params_.safe_hold_current_A < limit_A) ? params_.safe_hold_current_A : limit_A;
       }
@@ -460,13 +468,12 @@ void ReelController::on_command(const can::Frame& f, std::uint32_t now_us) {
       break;
     case Command::kSetLengthOffset:
       if ((s == State::kIdle) || (s == State::kPretension)) {
-        // Homing: the current encoder position is the commanded length.
-        const float target_m = static_cast<float>(cmd.arg) * 1.0e-6F;
-        const float now_m = snap_.length_m - params_.signal.length_offset_m;
-        params_.signal.length_offset_m = target_m - now_m;
+        // Homing: the current encoder position becomes the origin and its length the
+        // commanded one (a fresh sensor latches the counter as zero at its next update).
+        params_.signal.length_offset_m = static_cast<float>(cmd.arg) * 1.0e-6F;
         length_ = CableLengthSensor{params_.signal};
         length_.reset(hal_.encoder.counter_bits());
-        velocity_.reset(target_m);
+        velocity_.reset(params_.signal.length_offset_m);
         homed_ = true;
       } else {
         ++can_stats_.commands_refused;

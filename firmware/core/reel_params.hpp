@@ -28,10 +28,13 @@ struct ReelParams {
   float safe_policy{0.0F};    // SafePolicy as a number, so it travels as a parameter
   float safe_hold_current_A{6.0F};
   float safe_hold_time_s{2.0F};
+  // The safe action ramps the tension down to tau_min at this rate: a step would overshoot
+  // into a slack cable (the loop's step response overshoots by a third at 1 kHz).
+  float safe_ramp_N_per_s{2000.0F};
 };
 
 // Bump when ReelParams' layout changes: a stored block of another version is not loaded.
-inline constexpr std::uint16_t kReelParamsVersion = 1U;
+inline constexpr std::uint16_t kReelParamsVersion = 2U;
 
 struct ParamDesc {
   std::uint16_t id;
@@ -66,6 +69,7 @@ inline constexpr ParamDesc kParamTable[] = {
     {32U, "safe.policy", "", 0.0F, 1.0F, [](ReelParams& p) -> float& { return p.safe_policy; }},
     {33U, "safe.hold_current", "A", 0.0F, 16.0F, [](ReelParams& p) -> float& { return p.safe_hold_current_A; }},
     {34U, "safe.hold_time", "s", 0.0F, 30.0F, [](ReelParams& p) -> float& { return p.safe_hold_time_s; }},
+    {35U, "safe.ramp", "N/s", 100.0F, 100000.0F, [](ReelParams& p) -> float& { return p.safe_ramp_N_per_s; }},
 };
 // clang-format on
 inline constexpr std::size_t kParamCount = sizeof(kParamTable) / sizeof(kParamTable[0]);

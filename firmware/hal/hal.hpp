@@ -109,6 +109,7 @@ struct BoardFacts {
   std::uint32_t stall_trip_us;      // one period longer than this latches it at once
   bool can_loopback;                // the CAN controller supports an internal loopback self-test
   std::uint8_t adc_bits;
+  float budget_scale;  // task budgets are the MCU's times this (1 on the MCU)
 };
 
 // Everything a core instance is wired to. One per reel; the lockstep simulator holds 16.

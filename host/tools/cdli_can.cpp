@@ -279,8 +279,12 @@ std::string plot_busload(const std::string& path) {
   util::Plot p;
   p.title = "Worst-case CAN FD bus load per platform bus (1 / 5 Mbit/s)";
   p.ylabel = "load [%]";
-  util::Series within{"within budget", {}, {}, "boxes fill solid 0.6 lc rgb '#2a9d4a'"};
-  util::Series over{"over budget", {}, {}, "boxes fill solid 0.6 lc rgb '#d62828'"};
+  util::Series within;
+  within.title = "within budget";
+  within.style = "boxes fill solid 0.6 lc rgb '#2a9d4a'";
+  util::Series over;
+  over.title = "over budget";
+  over.style = "boxes fill solid 0.6 lc rgb '#d62828'";
   std::string xtics = "set xtics rotate by -30 (";
   double x = 0.0;
   for (const auto& l : tools::kLayouts) {

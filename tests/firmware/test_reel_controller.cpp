@@ -311,17 +311,24 @@ FWTEST(ReelController, FaultLatchesAndBrakesForCauseThatPreventsHolding) {
   FW_EXPECT_EQ(r.state(), kFault);  // latched although the pin is clear again
 }
 
-FWTEST(ReelController, TimeoutSafeActionHoldsTauMinAtLimitedCurrentThenBrakes) {
+FWTEST(ReelController, TimeoutSafeActionRampsToTauMinAtLimitedCurrentThenBrakes) {
   ConfiguredRig r;
   r.arm_and_home();
   r.setpoint(600.0F);
   r.tick();
   r.tick(10);
   FW_ASSERT(r.state() == kTimeout);
+  // The cables stay taut: the command ramps down from 600 N (a step would overshoot to slack)...
   FW_EXPECT(r.motor.enabled);
-  FW_EXPECT_NEAR(r.reel.snapshot().command_N, 30.0F, 1e-3F);
+  const float during_N = r.reel.snapshot().command_N;
+  FW_EXPECT(during_N < 600.0F);
+  FW_EXPECT(during_N > 30.0F);
   FW_EXPECT_LE(r.motor.command_A, r.reel.params().safe_hold_current_A);
-  r.tick(2100);  // past the 2 s hold
+  r.tick(300);  // 570 N at 2000 N/s: 285 ms
+  FW_EXPECT_NEAR(r.reel.snapshot().command_N, 30.0F, 1e-3F);
+  FW_EXPECT(r.motor.enabled);
+  FW_EXPECT_LE(r.motor.command_A, r.reel.params().safe_hold_current_A);
+  r.tick(2000);  // past the 2 s hold: the brake takes over
   FW_EXPECT(r.motor.braked);
   FW_EXPECT(!r.motor.enabled);
 }

@@ -106,7 +106,9 @@ std::string LinuxBoard::open(const LinuxBoardOptions& opt) {
   }
 
   if (opt.hil.empty()) {
-    plant_ = std::make_unique<plant::ReelPlant>(plant::ReelPlantParams{});
+    plant::ReelPlantParams pp{};
+    pp.encoder_counter_bits = 32U;  // what Enc::counter_bits() tells the core
+    plant_ = std::make_unique<plant::ReelPlant>(pp);
     // A taut cable at rest, held by the brake, as a reel is found at power-on.
     plant_->reset(opt.plant_far_end_m, 40.0);
     io_.actuators.brake = 1U;

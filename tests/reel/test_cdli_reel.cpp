@@ -1,0 +1,169 @@
+// SPDX-License-Identifier: Apache-2.0
+// cdli-reel as a process on the UDP bus, driven by a host peer: it announces itself, takes a
+// configuration over CAN, arms, homes and tracks, times out on its own when the host goes
+// silent, latches the hardwired e-stop, and stops cleanly on SIGTERM.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "can/can_backends.hpp"
+#include "host_peer.hpp"
+
+extern char** environ;
+
+using namespace cdli;
+
+namespace {
+
+double now_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+struct ReelProcess {
+  pid_t pid{-1};
+  std::string nvm;
+  ReelProcess(const std::string& bus, int node) {
+    nvm = "/tmp/cdli-test-reel-" + std::to_string(getpid()) + "-" + std::to_string(node) + ".nvm";
+    (void)unlink(nvm.c_str());
+    std::vector<std::string> args = {CDLI_REEL_BIN, "--node", std::to_string(node), "--bus", bus, "--params", nvm};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid, CDLI_REEL_BIN, nullptr, nullptr, argv.data(), environ) != 0) pid = -1;
+  }
+  ~ReelProcess() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+    (void)unlink(nvm.c_str());
+    (void)unlink((nvm + ".reset").c_str());
+  }
+  int stop() {
+    kill(pid, SIGTERM);
+    int st = 0;
+    const double t0 = now_s();
+    while (waitpid(pid, &st, WNOHANG) == 0) {
+      if (now_s() - t0 > 5.0) return -1;
+      usleep(10000);
+    }
+    pid = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  }
+};
+
+// Runs the host side at 1 kHz for `seconds`, calling `each(t)` every cycle.
+template <typename F>
+void run(test::HostPeer& host, double seconds, F&& each) {
+  const double t0 = now_s();
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  while (now_s() - t0 < seconds) {
+    next.tv_nsec += 1000000;
+    if (next.tv_nsec >= 1000000000) {
+      next.tv_nsec -= 1000000000;
+      ++next.tv_sec;
+    }
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+    host.poll();
+    each(now_s() - t0);
+  }
+}
+
+std::string unique_bus() {
+  const unsigned p = static_cast<unsigned>(getpid());
+  return "udp:239.66." + std::to_string((p >> 8) & 0xFFU) + "." + std::to_string(p & 0xFFU) + ":47100";
+}
+
+}  // namespace
+
+TEST(CdliReel, ConfiguresArmsHomesTracksTimesOutAndStopsCleanly) {
+  const std::string bus = unique_bus();
+  auto port = can::open_port(bus);
+  ASSERT_TRUE(port.port) << port.error;
+  ReelProcess reel(bus, 2);
+  ASSERT_GT(reel.pid, 0);
+  test::HostPeer host(*port.port, 2U);
+
+  // It announces itself (heartbeat with version) within a second.
+  run(host, 1.0, [&](double t) {
+    if (static_cast<int>(t * 1000) % 100 == 0) host.heartbeats();
+  });
+  ASSERT_GT(host.heartbeats_seen, 0U) << "no heartbeat from cdli-reel";
+  EXPECT_EQ(host.heartbeat.fw_version, 0x000100U);
+  EXPECT_EQ(host.status.faults & protocol::kFaultConfig, protocol::kFaultConfig) << "fresh storage: defaults";
+
+  // Configure a Linux-friendly timeout, save, clear, arm, home at 1.5 m, then track 300 N.
+  bool sent[6] = {};
+  double timeout_seen_s = -1.0;
+  double last_setpoint_s = 0.0;
+  float max_err_N = 0.0F;
+  int active_cycles = 0;
+  run(host, 6.0, [&](double t) {
+    if (static_cast<int>(t * 1000) % 100 == 0) host.heartbeats();
+    if (!sent[0] && t > 0.05) sent[0] = host.param(protocol::ParamOp::kSet, 30U, 0.020F);
+    if (!sent[1] && t > 0.10) sent[1] = host.param(protocol::ParamOp::kSave, 0U, 0.0F);
+    if (!sent[2] && t > 0.30) sent[2] = host.command(protocol::Command::kClearFaults);
+    if (!sent[3] && t > 0.40) sent[3] = host.command(protocol::Command::kArm);
+    if (!sent[4] && t > 0.90) sent[4] = host.command(protocol::Command::kSetLengthOffset, 1500000);
+    // Armed reels expect a setpoint every cycle: hold-minimum until homed, then track.
+    if (t > 0.35 && t <= 1.0) (void)host.setpoint(30.0F, protocol::SetpointMode::kHoldMinimum);
+    if (t > 1.0 && t < 4.0) {
+      (void)host.setpoint(300.0F);
+      last_setpoint_s = t;
+      if (host.status.state == static_cast<std::uint8_t>(protocol::ReelState::kActive)) {
+        ++active_cycles;
+        if (t > 2.0) max_err_N = std::max(max_err_N, std::fabs(host.status.tension_N - 300.0F));
+      }
+    }
+    if (t > 4.0 && timeout_seen_s < 0.0 &&
+        host.status.state == static_cast<std::uint8_t>(protocol::ReelState::kTimeout)) {
+      timeout_seen_s = t - last_setpoint_s;
+    }
+  });
+  EXPECT_EQ(host.response.result, 0U);
+  EXPECT_GT(active_cycles, 2000) << "state " << int(host.status.state) << " faults 0x" << std::hex
+                                 << host.status.faults;
+  EXPECT_LT(max_err_N, 60.0F) << "tracking 300 N on the built-in plant";
+  ASSERT_GE(timeout_seen_s, 0.0) << "the reel did not time out when the host went silent";
+  // 20 ms configured; the host sees it one status frame later, plus scheduling.
+  EXPECT_LT(timeout_seen_s, 0.060);
+  std::printf("[ figure   ] tracking max error after 1 s = %.1f N; timeout seen by the host after %.1f ms\n",
+              static_cast<double>(max_err_N), timeout_seen_s * 1e3);
+
+  EXPECT_EQ(reel.stop(), 0) << "SIGTERM must stop cdli-reel cleanly";
+}
+
+TEST(CdliReel, HardwiredEStopLatchesEStop) {
+  const std::string bus = unique_bus();
+  auto port = can::open_port(bus);
+  ASSERT_TRUE(port.port) << port.error;
+  ReelProcess reel(bus, 5);
+  ASSERT_GT(reel.pid, 0);
+  test::HostPeer host(*port.port, 5U);
+  run(host, 0.5, [&](double) {});
+  kill(reel.pid, SIGUSR1);
+  run(host, 0.5, [&](double) {});
+  EXPECT_EQ(host.status.state, static_cast<std::uint8_t>(protocol::ReelState::kEStop));
+  EXPECT_NE(host.status.faults & protocol::kFaultEStop, 0U);
+  EXPECT_EQ(reel.stop(), 0);
+}
+
+TEST(CdliReel, MissingBusInterfaceGivesAClearErrorAndExitCode) {
+  ReelProcess reel("socketcan:cdli-nosuch", 0);
+  ASSERT_GT(reel.pid, 0);
+  int st = 0;
+  waitpid(reel.pid, &st, 0);
+  reel.pid = -1;
+  EXPECT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 1);
+}
