@@ -13,6 +13,8 @@ packages=(
   gnuplot-nox can-utils iproute2 python3
   # the SocketCAN VM: qemu under TCG, Debian's own kernel with the CAN modules, busybox as init
   qemu-system-x86 linux-image-amd64 busybox-static cpio
+  # the reel board: the ARM toolchain, QEMU for Cortex-M4 tests, flashing tools
+  gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm openocd stlink-tools
 )
 
 missing=()
