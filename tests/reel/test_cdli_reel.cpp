@@ -13,8 +13,12 @@
 #include <string>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/mman.h>
+
 #include "can/can_backends.hpp"
 #include "host_peer.hpp"
+#include "reel/hil_slot.hpp"
 
 extern char** environ;
 
@@ -31,10 +35,14 @@ double now_s() {
 struct ReelProcess {
   pid_t pid{-1};
   std::string nvm;
-  ReelProcess(const std::string& bus, int node) {
+  ReelProcess(const std::string& bus, int node, const std::string& hil = "") {
     nvm = "/tmp/cdli-test-reel-" + std::to_string(getpid()) + "-" + std::to_string(node) + ".nvm";
     (void)unlink(nvm.c_str());
     std::vector<std::string> args = {CDLI_REEL_BIN, "--node", std::to_string(node), "--bus", bus, "--params", nvm};
+    if (!hil.empty()) {
+      args.push_back("--hil");
+      args.push_back(hil);
+    }
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -166,4 +174,52 @@ TEST(CdliReel, MissingBusInterfaceGivesAClearErrorAndExitCode) {
   reel.pid = -1;
   EXPECT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 1);
+}
+
+TEST(CdliReel, HilSlotCarriesSensorsInAndActuatorsOut) {
+  // GIVEN a simulator-side HIL region with slot 1 filled with a healthy reel's sensors
+  const std::string inst = "t" + std::to_string(getpid());
+  const std::string name = "/cdli-hil-" + inst;
+  const int fd = shm_open(name.c_str(), O_CREAT | O_RDWR | O_TRUNC, 0600);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(ftruncate(fd, static_cast<off_t>(sizeof(board::HilRegion))), 0);
+  void* mem = mmap(nullptr, sizeof(board::HilRegion), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  ASSERT_NE(mem, MAP_FAILED);
+  auto* region = new (mem) board::HilRegion{};
+  region->magic = board::kHilMagic;
+  region->version = board::kHilVersion;
+  region->slots = board::kHilSlots;
+  board::HilSensors s{};
+  s.adc_counts = 55U;
+  s.encoder_ok = 1U;
+  s.bus_voltage_V = 320.0F;
+  s.temperature_C = 30.0F;
+  board::seqlock_write(region->slot[1].sensors_seq, region->slot[1].sensors, s);
+
+  const std::string bus = unique_bus();
+  auto port = can::open_port(bus);
+  ASSERT_TRUE(port.port) << port.error;
+  ReelProcess reel(bus, 1, inst);
+  ASSERT_GT(reel.pid, 0);
+  test::HostPeer host(*port.port, 1U);
+  // WHEN it runs for half a second
+  run(host, 0.5, [&](double t) {
+    s.adc_counts = static_cast<std::uint16_t>(55U + (static_cast<unsigned>(t * 1000.0) & 1U));  // sensor noise
+    board::seqlock_write(region->slot[1].sensors_seq, region->slot[1].sensors, s);
+  });
+  board::HilActuators a{};
+  ASSERT_TRUE(board::seqlock_read(region->slot[1].actuators_seq, region->slot[1].actuators, a));
+  // THEN its actuators tick at ~1 kHz with the brake on, and its status reports the HIL tension
+  EXPECT_GT(a.tick, 300U);
+  EXPECT_EQ(a.brake, 1U);
+  EXPECT_EQ(a.enable, 0U);
+  EXPECT_NEAR(host.status.tension_N, 55.0F * 3000.0F / 4095.0F, 2.0F);
+  // AND the hardwired e-stop of the HIL slot latches ESTOP
+  s.estop = 1U;
+  run(host, 0.3, [&](double) { board::seqlock_write(region->slot[1].sensors_seq, region->slot[1].sensors, s); });
+  EXPECT_EQ(host.status.state, static_cast<std::uint8_t>(protocol::ReelState::kEStop));
+  EXPECT_EQ(reel.stop(), 0);
+  munmap(mem, sizeof(board::HilRegion));
+  shm_unlink(name.c_str());
 }

@@ -60,8 +60,8 @@ TEST(ReelAllocation, ZeroAllocationsAfterInitThroughAFullArmHomeTrackCycle) {
   // THEN nothing allocated, and the cycle really ran (not a vacuous pass)
   EXPECT_EQ(n, 0U);
   EXPECT_GT(active_ticks, 2000) << "state " << static_cast<int>(reel.state()) << " faults 0x" << std::hex
-                                << reel.faults() << " first 0x" << reel.safety().first_fault() << " reason "
-                                << std::dec << static_cast<int>(reel.safety().first_reason());
+                                << reel.faults() << " first 0x" << reel.safety().first_fault() << " reason " << std::dec
+                                << static_cast<int>(reel.safety().first_reason());
   EXPECT_GT(host.statuses_seen, 3000U);
   (void)unlink(nvm.c_str());
   (void)unlink((nvm + ".reset").c_str());

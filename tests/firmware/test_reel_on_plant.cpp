@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: Apache-2.0
+// The reel controller closed on the plant model: tracking through the whole stack, a cut cable
+// detected within its bound with the current going to the safe state, sensor faults, and a
+// property test over random setpoints and gains.
+#include "cdli/protocol/protocol.hpp"
+#include "fwtest.hpp"
+#include "plant_rig.hpp"
+
+using namespace cdli;
+using namespace cdli::fwtest;
+using protocol::ReelState;
+
+namespace {
+constexpr int kActive = static_cast<int>(ReelState::kActive);
+constexpr int kFault = static_cast<int>(ReelState::kFault);
+
+std::uint64_t g_rng = 0x9E3779B97F4A7C15ULL;
+double uniform(double lo, double hi) {
+  g_rng ^= g_rng >> 12U;
+  g_rng ^= g_rng << 25U;
+  g_rng ^= g_rng >> 27U;
+  const double u = static_cast<double>((g_rng * 2685821657736338717ULL) >> 11U) * (1.0 / 9007199254740992.0);
+  return lo + (hi - lo) * u;
+}
+
+// Time from the cut to the latched fault, and to the motor current reaching zero.
+void cut_and_measure(std::uint32_t period_us, double& detect_s, double& safe_s) {
+  PlantRig r(period_us);
+  r.arm_home_track(800.0F);
+  r.run_s(0.5);
+  detect_s = -1.0;
+  safe_s = -1.0;
+  if (static_cast<int>(r.reel.state()) != kActive) return;
+  r.plant.cut_cable();
+  for (std::uint32_t k = 1U; k <= 20000U / period_us * 10U; ++k) {
+    r.tick();
+    const double t = static_cast<double>(k * period_us) * 1e-6;
+    if (detect_s < 0.0 && (r.reel.faults() & protocol::kFaultCableCut) != 0U) detect_s = t;
+    if (detect_s >= 0.0 && safe_s < 0.0 && !r.io.enabled() && r.io.command_A() == 0.0F && r.plant.brake_engaged()) {
+      safe_s = t;
+      break;
+    }
+  }
+}
+}  // namespace
+
+FWTEST(ReelOnPlant, TracksA600NSetpointThroughTheWholeStackAt5kHz) {
+  PlantRig r(200U);
+  r.arm_home_track(600.0F);
+  r.run_s(0.5);
+  FW_EXPECT_EQ(static_cast<int>(r.reel.state()), kActive);
+  FW_EXPECT_NEAR(r.plant.tension_N(), 600.0, 20.0);
+  FW_EXPECT_EQ(r.reel.faults(), 0U);
+}
+
+FWTEST(ReelOnPlant, CutCableIsDetectedWithin5msAndTheCurrentGoesToTheSafeState) {
+  double detect_mcu_s = 0.0;
+  double safe_mcu_s = 0.0;
+  cut_and_measure(200U, detect_mcu_s, safe_mcu_s);
+  double detect_linux_s = 0.0;
+  double safe_linux_s = 0.0;
+  cut_and_measure(1000U, detect_linux_s, safe_linux_s);
+  FW_NOTE("cut_detect_5kHz_s", detect_mcu_s);
+  FW_NOTE("cut_to_zero_current_and_brake_5kHz_s", safe_mcu_s);
+  FW_NOTE("cut_detect_1kHz_s", detect_linux_s);
+  FW_NOTE("cut_to_zero_current_and_brake_1kHz_s", safe_linux_s);
+  FW_EXPECT(detect_mcu_s > 0.0);
+  FW_EXPECT_LE(detect_mcu_s, 0.005);
+  FW_EXPECT_LE(safe_mcu_s, 0.005);
+  FW_EXPECT(detect_linux_s > 0.0);
+  FW_EXPECT_LE(detect_linux_s, 0.005);
+  FW_EXPECT_LE(safe_linux_s, 0.005);
+}
+
+FWTEST(ReelOnPlant, AdcAtTheHighRailIsASensorFault) {
+  PlantRig r(200U);
+  r.arm_home_track(300.0F);
+  r.run_s(0.3);
+  r.plant.force_adc_rail(plant::ReelPlant::AdcRail::kHigh);
+  r.run_s(0.01);
+  FW_EXPECT_EQ(static_cast<int>(r.reel.state()), kFault);
+  FW_EXPECT((r.reel.faults() & protocol::kFaultTensionSensor) != 0U);
+  FW_EXPECT(r.plant.brake_engaged());
+}
+
+FWTEST(ReelOnPlant, AStuckAdcIsASensorFault) {
+  PlantRig r(200U);
+  r.arm_home_track(300.0F);
+  r.run_s(0.3);
+  r.plant.freeze_adc(true);
+  r.run_s(0.1);
+  FW_EXPECT((r.reel.faults() & protocol::kFaultTensionSensor) != 0U);
+}
+
+FWTEST(ReelOnPlant, AnEncoderJumpIsAnEncoderFault) {
+  PlantRig r(200U);
+  r.arm_home_track(300.0F);
+  r.run_s(0.3);
+  r.plant.encoder_jump(200000);
+  r.run_s(0.002);
+  FW_EXPECT((r.reel.faults() & protocol::kFaultEncoder) != 0U);
+  FW_EXPECT_EQ(static_cast<int>(r.reel.state()), kFault);
+}
+
+FWTEST(ReelOnPlant, RandomSetpointsAndGainsNeverExceedTheCurrentOrLengthLimits) {
+  // Random gains (within the parameter table's ranges) and random setpoints, including
+  // out-of-range ones, for many short runs: the commanded current never leaves +-max_current,
+  // and the cable length never leaves the configured range without a latched fault.
+  double worst_A = 0.0;
+  std::uint32_t runs_active = 0U;
+  std::uint32_t runs_outside = 0U;
+  std::uint32_t current_violations = 0U;
+  std::uint32_t length_violations = 0U;
+  for (int run = 0; run < 24; ++run) {
+    PlantRig r(1000U);
+    const float max_A = static_cast<float>(uniform(2.0, 16.0));
+    r.heartbeats();
+    r.param(1U, static_cast<float>(uniform(0.0, 0.2)));    // kp
+    r.param(2U, static_cast<float>(uniform(0.0, 20.0)));   // ki
+    r.param(3U, static_cast<float>(uniform(0.0, 0.001)));  // kd
+    r.param(7U, max_A);
+    r.param(13U, 1.3F);  // length range 1.3 .. 1.7 m around the homed 1.5 m
+    r.param(14U, 1.7F);
+    r.run_s(0.02);
+    if (r.reel.params().control.max_current_A != max_A) ++current_violations;  // the set must have landed
+    r.arm_home_track(static_cast<float>(uniform(0.0, 3000.0)));
+    // The platform sways the attachment point by up to +-0.35 m: the length may leave the range.
+    r.far_amp_m = uniform(0.0, 0.35);
+    r.far_hz = uniform(0.5, 3.0);
+    std::uint32_t out_ticks = 0U;
+    std::uint32_t outside_seen = 0U;
+    for (int seg = 0; seg < 20; ++seg) {
+      r.setpoint_N = static_cast<float>(uniform(-100.0, 3000.0));
+      for (int k = 0; k < 20; ++k) {
+        r.tick();
+        const double a = static_cast<double>(r.io.command_A());
+        worst_A = (a > worst_A) ? a : ((-a > worst_A) ? -a : worst_A);
+        if ((a > static_cast<double>(max_A) + 1e-6) || (-a > static_cast<double>(max_A) + 1e-6)) ++current_violations;
+        const double len = r.reel.snapshot().length_m;
+        const bool outside = (len < 1.3) || (len > 1.7);
+        if (outside) ++outside_seen;
+        if (outside && r.reel.homed()) {
+          if (out_ticks < 0xFFFFU) ++out_ticks;
+        } else {
+          out_ticks = 0U;
+        }
+        // Outside the range for longer than the 1 ms debounce without a latched fault and a
+        // de-energised motor is a violation.
+        if ((out_ticks > 2U) && ((r.reel.faults() & protocol::kFaultLengthRange) == 0U || r.io.enabled())) {
+          ++length_violations;
+        }
+      }
+    }
+    if (static_cast<int>(r.reel.state()) == kActive) ++runs_active;
+    if (outside_seen > 0U) ++runs_outside;
+  }
+  FW_NOTE("random_runs_still_active", runs_active);
+  FW_NOTE("worst_current_A", worst_A);
+  FW_NOTE("random_runs_leaving_the_length_range", runs_outside);
+  FW_NOTE("current_violations", current_violations);
+  FW_NOTE("length_violations", length_violations);
+  FW_EXPECT_EQ(current_violations, 0U);
+  FW_EXPECT_EQ(length_violations, 0U);
+  FW_EXPECT_LE(worst_A, 16.0);
+  FW_EXPECT(runs_outside > 0U);  // the length property was exercised, not vacuous
+}
