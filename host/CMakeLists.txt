@@ -15,3 +15,7 @@ cdli_host(cdli_cantool)
 add_executable(cdli-can tools/cdli_can.cpp)
 target_link_libraries(cdli-can PRIVATE cdli_cantool cdli_canport cdli_plot)
 cdli_host(cdli-can)
+
+add_executable(cdli-reel-demo tools/reel_demo.cpp)
+target_link_libraries(cdli-reel-demo PRIVATE cdli_common cdli_canport cdli_plot)
+cdli_host(cdli-reel-demo)

@@ -49,5 +49,29 @@ got=$(wc -l < "$out/received.log")
 cat "$out/received.log"
 echo
 echo "demo: $got of $sent frames received and decoded by a second process"
-echo "demo: outputs in $out/ (cycle.log: candump capture, received.log: decoded, busload.png/.md)"
 [ "$got" -eq "$sent" ] || { echo "demo: frames were lost" >&2; exit 1; }
+
+echo
+echo "== the reels of one bus: 4 cdli-reel processes (firmware core, Linux board, built-in plant)"
+echo "   a host configures, arms and homes them over CAN, streams a gait-like tension profile at"
+echo "   1 kHz for 3 s, then goes silent: every reel must reach its safe state on its own"
+reel_bus=udp:239.255.0.2:47001
+pids=()
+for n in 0 1 2 3; do
+  rm -f "$out/reel-$n.nvm" "$out/reel-$n.nvm.reset"
+  "$dir/boards/linux/cdli-reel" --node $n --bus $reel_bus --params "$out/reel-$n.nvm" --run-for-s 7 \
+    2> "$out/reel-$n.log" &
+  pids+=($!)
+done
+trap 'kill "${pids[@]}" 2>/dev/null || true' EXIT
+sleep 0.3
+rc=0
+"$dir/host/cdli-reel-demo" --bus $reel_bus --nodes 0,1,2,3 --seconds 3 --png "$out/reel-tracking.png" \
+  | tee "$out/reel-tracking.txt" || rc=$?
+wait "${pids[@]}" || true
+trap - EXIT
+[ "$rc" -eq 0 ] || { echo "demo: the reels did not track or did not reach their safe state" >&2; exit 1; }
+
+echo
+echo "demo: outputs in $out/ (cycle.log: candump capture, received.log: decoded, busload.png/.md,"
+echo "      reel-tracking.png/.txt: the four reels, reel-N.log: each reel's own log)"
