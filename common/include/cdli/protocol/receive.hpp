@@ -20,7 +20,7 @@ struct RxStats {
   std::uint32_t bad_crc{0U};       // corrupted, wrong data ID, or another epoch
   std::uint32_t no_epoch{0U};      // implicit-epoch frame before its sender's heartbeat
   std::uint32_t duplicate{0U};
-  std::uint32_t stale{0U};         // behind, or too far ahead (out of order)
+  std::uint32_t stale{0U};  // behind, or too far ahead (out of order)
 
   [[nodiscard]] std::uint32_t rejected() const {
     return unknown_id + wrong_format + wrong_dlc + out_of_range + bad_crc + no_epoch + duplicate + stale;
