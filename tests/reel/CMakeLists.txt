@@ -17,3 +17,11 @@ if(TARGET cdli-reel)
   # One at a time: each spawns a real-time process and runs the host side at 1 kHz.
   gtest_discover_tests(test_cdli_reel PROPERTIES TIMEOUT 60 RUN_SERIAL TRUE)
 endif()
+
+if(TARGET cdli_plant)
+  add_executable(test_sixteen_reels test_sixteen_reels.cpp)
+  target_link_libraries(test_sixteen_reels PRIVATE cdli_fw_core cdli_plant cdli_canport GTest::gtest_main)
+  target_include_directories(test_sixteen_reels PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/tests/firmware)
+  cdli_host(test_sixteen_reels)
+  gtest_discover_tests(test_sixteen_reels PROPERTIES TIMEOUT 120)
+endif()
