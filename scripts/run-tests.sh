@@ -5,7 +5,8 @@
 #   1. unit, property and integration tests (release build)
 #   2. the same tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. a bounded libFuzzer run of the frame decoder (clang)
-#   4. the SocketCAN backend for real, in a qemu VM with Debian's kernel and vcan
+#   4. the SocketCAN backend for real, in a qemu VM with Debian's kernel, vcan and slcan, for
+#      the release and the ASan build
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
@@ -30,7 +31,7 @@ CC=clang CXX=clang++ cmake -S . -B "$BUILD/fuzz" -G "$GEN" -DCDLI_FUZZ=ON -DCDLI
 cmake --build "$BUILD/fuzz" -j "$JOBS" --target fuzz_frame_decoder >/dev/null
 ./scripts/fuzz.sh "$BUILD/fuzz" "$FUZZ_TEST_SECONDS"
 
-step "SocketCAN in a VM"
-./scripts/vm/socketcan-vm.sh "$BUILD/release"
+step "SocketCAN in a VM (release and ASan + UBSan builds, one boot)"
+./scripts/vm/socketcan-vm.sh "$BUILD/release" "$BUILD/asan"
 
 step "all tests passed"

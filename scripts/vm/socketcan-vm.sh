@@ -2,50 +2,69 @@
 # SPDX-License-Identifier: Apache-2.0
 # Runs the SocketCAN backend tests inside a throwaway VM, because the host kernel has no CAN
 # at all (no AF_CAN, no vcan). The VM is Debian's own kernel under QEMU/TCG with a tiny
-# initramfs: busybox, the test binary with its shared libraries, and the CAN modules.
+# initramfs: busybox, the test binaries with their shared libraries, can-utils and the CAN
+# modules. Several binaries (e.g. the release and the ASan build) run one after the other in
+# the same VM, so the boot is paid once.
 #
-#   scripts/vm/socketcan-vm.sh <build-dir>     runs <build-dir>/tests/can/test_socketcan
-#   scripts/vm/socketcan-vm.sh <path/to/test_socketcan>
+#   scripts/vm/socketcan-vm.sh <build-dir>...     runs <build-dir>/tests/can/test_socketcan
+#   scripts/vm/socketcan-vm.sh <path/to/test_socketcan>...
 #
 # Environment:
-#   CDLI_VM_TEST_BIN   the test binary (overrides the argument's lookup)
-#   CDLI_VM_WORKDIR    where the initramfs and console.log go (default <build-dir>/vm, or
-#                      <binary's dir>/vm when given a binary)
+#   CDLI_VM_TEST_BIN   one test binary (overrides the arguments' lookup; then one argument)
+#   CDLI_VM_WORKDIR    where the initramfs and console.log go (default <first build-dir>/vm, or
+#                      <first binary's dir>/vm when given a binary)
 #   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 300)
-#   CDLI_VM_TEST_ARGS  extra arguments for the test binary (e.g. --gtest_filter=SocketCan.*)
+#   CDLI_VM_TEST_ARGS  extra arguments for every test binary (e.g. --gtest_filter=SocketCan.*)
 #   CDLI_VM_KERNEL     a /boot/vmlinuz-<ver> to use instead of the newest one with CAN modules
 #
-# Exit status: the tests' own; 124 when the VM timed out; 1 when the result marker is missing.
-# In the VM: vcan0 (up, mtu 72), vcan1 (up, mtu 16, classic only), vcan2 (down).
-# Missing qemu-system-x86, linux-image-amd64 or busybox-static are apt-get installed (sudo
-# when not root). Typical run under TCG: ~5.5 s to boot, ~6.5 s in all.
+# Exit status: the first failing binary's; 124 when the VM timed out; 1 when a result marker
+# is missing. In the VM: vcan0 (up, mtu 72), vcan1 (up, mtu 16, classic only), vcan2 (down),
+# the slcan module (the tests make a pty-backed slcan interface) and /dev/pts. Sanitizer
+# builds run with ASAN_OPTIONS/UBSAN_OPTIONS as scripts/run-tests.sh uses them on the host.
+# Missing qemu-system-x86, linux-image-amd64, busybox-static or can-utils are apt-get
+# installed (sudo when not root). Typical run under TCG: ~5.5 s to boot, then the tests.
 set -euo pipefail
 
 readonly MARKER_BOOTED="CDLI-VM-BOOTED"
 readonly MARKER_RESULT="CDLI-VM-RESULT"
-readonly CAN_MODULES=(can can-raw can-dev vcan)  # insmod order: dependencies first
+readonly MARKER_RUN="CDLI-VM-RUN"
+readonly CAN_MODULES=(can can-raw can-dev vcan slcan)  # insmod order: dependencies first
 
 die() { echo "socketcan-vm: $*" >&2; exit 1; }
 log() { echo "socketcan-vm: $*" >&2; }
 
-usage() { sed -n '3,21p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '3,25p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
 # ---------------------------------------------------------------- arguments
-[[ $# -eq 1 ]] || usage
+[[ $# -ge 1 ]] || usage
+# find_test_bin ARG: the test binary ARG names (a binary, or a build dir that contains one).
+find_test_bin() {
+  if [[ -f "$1" && -x "$1" ]]; then
+    echo "$1"
+  elif [[ -x "$1/tests/can/test_socketcan" ]]; then
+    echo "$1/tests/can/test_socketcan"
+  elif [[ -x "$1/test_socketcan" ]]; then
+    echo "$1/test_socketcan"
+  else
+    die "no test binary: expected $1/tests/can/test_socketcan (build it first) or set CDLI_VM_TEST_BIN"
+  fi
+}
+test_bins=()
+labels=()
 if [[ -n "${CDLI_VM_TEST_BIN:-}" ]]; then
-  test_bin=$CDLI_VM_TEST_BIN
-elif [[ -f "$1" && -x "$1" ]]; then
-  test_bin=$1
-elif [[ -x "$1/tests/can/test_socketcan" ]]; then
-  test_bin=$1/tests/can/test_socketcan
-elif [[ -x "$1/test_socketcan" ]]; then
-  test_bin=$1/test_socketcan
+  [[ $# -eq 1 ]] || die "CDLI_VM_TEST_BIN names one binary; give one argument with it"
+  test_bins=("$CDLI_VM_TEST_BIN")
 else
-  die "no test binary: expected $1/tests/can/test_socketcan (build it first) or set CDLI_VM_TEST_BIN"
+  for arg in "$@"; do test_bins+=("$(find_test_bin "$arg")"); done
 fi
-test_bin=$(readlink -f "$test_bin")
-[[ -x "$test_bin" ]] || die "$test_bin is not executable"
-if [[ -d "$1" ]]; then build_dir=$1; else build_dir=$(dirname "$test_bin"); fi
+for i in "${!test_bins[@]}"; do
+  test_bins[i]=$(readlink -f "${test_bins[i]}")
+  [[ -x "${test_bins[i]}" ]] || die "${test_bins[i]} is not executable"
+  # Label: the build directory's name (release, asan, ...), which is what a reader looks for.
+  arg=${*:i+1:1}
+  if [[ -d "$arg" ]]; then labels+=("$(basename "$(readlink -f "$arg")")"); else labels+=("bin$((i + 1))"); fi
+done
+if [[ -d "$1" ]]; then build_dir=$1; else build_dir=$(dirname "${test_bins[0]}"); fi
 work=$(readlink -f "${CDLI_VM_WORKDIR:-$build_dir/vm}")
 timeout_s=${CDLI_VM_TIMEOUT:-300}
 
@@ -81,6 +100,9 @@ pick_kernel() {
 }
 
 need qemu-system-x86_64 qemu-system-x86
+# The interop tests use the standard tools; they are part of the test, not optional.
+need cansend can-utils
+need candump can-utils
 kernel=$(pick_kernel)
 if [[ -z "$kernel" ]]; then
   install_packages linux-image-amd64
@@ -112,10 +134,15 @@ copy_with_libs() {
 }
 
 install -m 0755 "$busybox" "$root/bin/busybox"
-copy_with_libs "$test_bin" /cdli/test_socketcan
+: >"$root/cdli/tests"
+for i in "${!test_bins[@]}"; do
+  copy_with_libs "${test_bins[i]}" "/cdli/$((i + 1))/test_socketcan"
+  printf '%s /cdli/%s/test_socketcan\n' "${labels[i]}" "$((i + 1))" >>"$root/cdli/tests"
+done
 
 for m in "${CAN_MODULES[@]}"; do
-  src=$(find_module "$kver" "$m")
+  # `|| true`: under set -e a failing find would end the script here, without the message below.
+  src=$(find_module "$kver" "$m" 2>/dev/null || true)
   [[ -n "$src" ]] || die "module $m.ko not found under /lib/modules/$kver"
   # busybox insmod takes plain .ko files only.
   case $src in
@@ -130,9 +157,10 @@ done
 if [[ -x /sbin/ip ]]; then
   copy_with_libs /sbin/ip /opt/iproute2/ip
 fi
-# can-utils, when present, for the optional interop tests.
+# can-utils for the interop tests (installed above when missing).
 for tool in cansend candump; do
-  if [[ -x /usr/bin/$tool ]]; then copy_with_libs "/usr/bin/$tool" "/usr/bin/$tool"; fi
+  tool_path=$(command -v "$tool") || die "$tool is missing even after installing can-utils"
+  copy_with_libs "$tool_path" "/usr/bin/$tool"
 done
 
 # Written with a quoted here-doc: nothing in it is expanded on the host.
@@ -143,7 +171,11 @@ cat >"$root/init" <<'INIT'
 /bin/busybox --install -s
 mount -t sysfs sysfs /sys
 mount -t devtmpfs devtmpfs /dev
+mkdir -p /dev/pts
+mount -t devpts -o ptmxmode=0666 devpts /dev/pts  # the slcan tests use a pty
 export PATH=/bin:/sbin:/usr/bin:/usr/sbin HOME=/tmp GTEST_COLOR=no
+# As scripts/run-tests.sh runs the sanitizer builds on the host; ignored by the release build.
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
 finish() {
   echo "CDLI-VM-RESULT rc=$1"
@@ -153,7 +185,7 @@ finish() {
   exit "$1"
 }
 
-for m in can can-raw can-dev vcan; do
+for m in can can-raw can-dev vcan slcan; do
   insmod "/modules/$m.ko" || { echo "init: insmod $m failed"; finish 90; }
 done
 
@@ -179,9 +211,15 @@ echo "CDLI-VM-BOOTED uptime=$(cut -d' ' -f1 /proc/uptime)s"
 ip link show | grep -A1 vcan
 args=$(cat /cdli/test_args 2>/dev/null)
 cd /tmp || finish 93
-# shellcheck disable=SC2086 # the extra arguments are meant to split into words
-/cdli/test_socketcan $args
-rc=$?
+rc=0
+while read -r label bin; do
+  echo "CDLI-VM-RUN $label start uptime=$(cut -d' ' -f1 /proc/uptime)s"
+  # shellcheck disable=SC2086 # the extra arguments are meant to split into words
+  "$bin" $args
+  r=$?
+  echo "CDLI-VM-RUN $label rc=$r uptime=$(cut -d' ' -f1 /proc/uptime)s"
+  if [ "$rc" -eq 0 ]; then rc=$r; fi
+done </cdli/tests
 echo "CDLI-VM-TESTS-DONE uptime=$(cut -d' ' -f1 /proc/uptime)s"
 finish "$rc"
 INIT
@@ -199,7 +237,7 @@ log "kernel $kernel, initramfs $initramfs ($(du -h "$initramfs" | cut -f1))"
 run_vm() {
   local rc=0
   timeout -k 10 "$timeout_s" \
-    qemu-system-x86_64 -accel tcg -cpu max -smp 1 -m 512 -nographic -no-reboot -nic none \
+    qemu-system-x86_64 -accel tcg -cpu max -smp 1 -m 1024 -nographic -no-reboot -nic none \
     -kernel "$kernel" -initrd "$initramfs" \
     -append "console=ttyS0 panic=1 loglevel=4 quiet" </dev/null 2>&1 || rc=$?
   echo "QEMU-EXIT rc=$rc"
@@ -223,6 +261,16 @@ echo "----------------------------------------------------------------"
 if [[ -n "$t_booted" ]]; then
   log "boot to test start: $(elapsed "$t_start" "$t_booted") s (guest uptime $(sed -n "s/.*$MARKER_BOOTED uptime=\([0-9.]*\)s.*/\1/p" "$console" | head -n 1) s)"
 fi
+# Per binary: guest uptime at its start and end (the guest clock is the one that saw it run).
+for label in "${labels[@]}"; do
+  t0=$(sed -n "s/.*$MARKER_RUN $label start uptime=\([0-9.]*\)s.*/\1/p" "$console" | tail -n 1)
+  line=$(sed -n "s/.*$MARKER_RUN $label rc=\([0-9]*\) uptime=\([0-9.]*\)s.*/\1 \2/p" "$console" | tail -n 1)
+  if [[ -n "$t0" && -n "$line" ]]; then
+    log "$label: exit ${line%% *}, $(elapsed "$t0" "${line##* }") s in the guest"
+  else
+    log "$label: did not finish"
+  fi
+done
 log "total VM run time: $(elapsed "$t_start" "$t_end") s (qemu exit ${qemu_rc:-?})"
 
 result=$(sed -n "s/.*$MARKER_RESULT rc=\([0-9]*\).*/\1/p" "$console" | tail -n 1)

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "can/can_backends.hpp"
+#include "can/mem_bus_internal.hpp"
 
 namespace cdli::can {
 namespace {
@@ -151,12 +152,51 @@ TEST(MemBus, FiltersPassMatchingIdsAndCountTheRest) {
   EXPECT_EQ(f.id, 0x555U);
 }
 
-TEST(MemBus, MoreThanMaxFiltersIsRefused) {
+// A refused set_filters() must leave the previous set in force, not none and not half of one.
+TEST(MemBus, MoreThanMaxFiltersIsRefusedAndTheOldSetSurvives) {
   auto a = open_mem("toomany");
-  ASSERT_TRUE(a);
-  Filter filters[kMaxFilters + 1U]{};
-  EXPECT_EQ(a->set_filters(filters, kMaxFilters + 1U), PortStatus::kTooManyFilters);
-  EXPECT_EQ(a->set_filters(filters, kMaxFilters), PortStatus::kOk);
+  auto b = open_mem("toomany");
+  ASSERT_TRUE(a && b);
+  const Filter only_0x123[] = {{0x123U, 0x7FFU}};
+  ASSERT_EQ(b->set_filters(only_0x123, 1U), PortStatus::kOk);
+  Filter accept_all[kMaxFilters + 1U]{};  // {0, 0} accepts everything, had it been installed
+  EXPECT_EQ(b->set_filters(accept_all, kMaxFilters + 1U), PortStatus::kTooManyFilters);
+  EXPECT_EQ(b->set_filters(nullptr, 1U), PortStatus::kInvalidFrame);
+  EXPECT_EQ(b->set_filters(nullptr, kMaxFilters), PortStatus::kInvalidFrame);
+
+  ASSERT_EQ(a->send(make_frame(0x124U, 1U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(a->send(make_frame(0x123U, 1U, kFlagNone)), PortStatus::kOk);
+  Frame f;
+  ASSERT_EQ(b->receive(f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x123U);
+  EXPECT_EQ(b->receive(f), PortStatus::kWouldBlock);
+  EXPECT_EQ(b->counters().rx_filtered, 1U);
+
+  // Exactly kMaxFilters is allowed and replaces the set.
+  ASSERT_EQ(b->set_filters(accept_all, kMaxFilters), PortStatus::kOk);
+  ASSERT_EQ(a->send(make_frame(0x124U, 1U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(b->receive(f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x124U);
+}
+
+// Frames queued under the old filter set are filtered again when they are read, as SocketCAN's
+// are: after set_filters() returns, nothing outside the new set comes out.
+TEST(MemBus, FilterChangeAlsoAppliesToFramesAlreadyQueued) {
+  auto a = open_mem("refilter");
+  auto b = open_mem("refilter");
+  ASSERT_TRUE(a && b);
+  ASSERT_EQ(a->send(make_frame(0x050U, 1U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(a->send(make_frame(0x060U, 1U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(a->send(make_frame(0x051U, 1U, kFlagNone)), PortStatus::kOk);
+  EXPECT_EQ(b->counters().rx_filtered, 0U);  // all three queued under the open filter
+  const Filter filters[] = {{0x060U, 0x7FFU}};
+  ASSERT_EQ(b->set_filters(filters, 1U), PortStatus::kOk);
+  Frame f;
+  ASSERT_EQ(b->receive(f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x060U);
+  EXPECT_EQ(b->receive(f), PortStatus::kWouldBlock);
+  EXPECT_EQ(b->counters().rx_filtered, 2U);
+  EXPECT_EQ(b->counters().rx_frames, 1U);
 }
 
 TEST(MemBus, InvalidFramesAreRefusedAndCounted) {
@@ -219,24 +259,51 @@ TEST(MemBus, BusesWithDifferentNamesAreIsolated) {
 }
 
 TEST(MemBus, ClosedPortsDetachFromTheBus) {
+  ASSERT_EQ(detail::mem_bus_port_count("detach"), 0U);
   auto a = open_mem("detach");
+  auto c = open_mem("detach");
+  ASSERT_TRUE(a && c);
   {
     auto b = open_mem("detach");
     ASSERT_TRUE(b);
+    EXPECT_EQ(detail::mem_bus_port_count("detach"), 3U);
+    ASSERT_EQ(a->send(make_frame(0x1U, 0U, kFlagNone)), PortStatus::kOk);
+    Frame f;
+    ASSERT_EQ(b->receive(f), PortStatus::kOk);
   }
-  ASSERT_TRUE(a);
-  // b is gone: sending must not touch it (ASan would catch a dangling receiver).
-  ASSERT_EQ(a->send(make_frame(0x1U, 0U, kFlagNone)), PortStatus::kOk);
+  EXPECT_EQ(detail::mem_bus_port_count("detach"), 2U);
+  // b is gone: a frame sent now reaches c exactly once and nobody else (ASan would also catch
+  // a dangling receiver).
+  ASSERT_EQ(a->send(make_frame(0x2U, 0U, kFlagNone)), PortStatus::kOk);
+  Frame f;
+  ASSERT_EQ(c->receive(f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x1U);
+  ASSERT_EQ(c->receive(f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x2U);
+  EXPECT_EQ(c->receive(f), PortStatus::kWouldBlock);
+  EXPECT_EQ(a->receive(f), PortStatus::kWouldBlock);
+  EXPECT_EQ(a->counters().tx_frames, 2U);
+  EXPECT_EQ(c->counters().rx_frames, 2U);
+
+  // With c closed too, a is alone: its frame is counted as sent and lands nowhere.
+  c.reset();
+  EXPECT_EQ(detail::mem_bus_port_count("detach"), 1U);
+  ASSERT_EQ(a->send(make_frame(0x3U, 0U, kFlagNone)), PortStatus::kOk);
+  EXPECT_EQ(a->receive(f), PortStatus::kWouldBlock);
+  EXPECT_EQ(a->counters().tx_frames, 3U);
+  EXPECT_EQ(a->counters().rx_frames, 0U);
+  EXPECT_EQ(a->counters().rx_overflow, 0U);
   a.reset();
   // The last port closed removed the bus; a reopened one starts empty and works.
-  auto c = open_mem("detach");
+  EXPECT_EQ(detail::mem_bus_port_count("detach"), 0U);
   auto d = open_mem("detach");
-  ASSERT_TRUE(c && d);
-  Frame f;
-  EXPECT_EQ(d->receive(f), PortStatus::kWouldBlock);
-  ASSERT_EQ(c->send(make_frame(0x2U, 0U, kFlagNone)), PortStatus::kOk);
-  ASSERT_EQ(d->receive(f), PortStatus::kOk);
-  EXPECT_EQ(f.id, 0x2U);
+  auto e = open_mem("detach");
+  ASSERT_TRUE(d && e);
+  EXPECT_EQ(detail::mem_bus_port_count("detach"), 2U);
+  EXPECT_EQ(e->receive(f), PortStatus::kWouldBlock);
+  ASSERT_EQ(d->send(make_frame(0x4U, 0U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(e->receive(f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x4U);
 }
 
 TEST(MemBus, NameIsTheSpecAndStateErrorActive) {
@@ -276,6 +343,9 @@ TEST(Factory, UnknownOrMalformedSpecsQuoteTheSpecAndListTheValidForms) {
   expect_spec_error("udp:239.255.0.1:65536", "1..65535");
   expect_spec_error("udp:239.255.0.1:+4700", "1..65535");
   expect_spec_error("udp:239.255.0.1:123456", "1..65535");
+  expect_spec_error("udp:239.255.0.1:04700", "leading zeros");  // 4700 to some, 2496 (octal) to others
+  expect_spec_error("udp:239.255.0.1:00001", "leading zeros");
+  expect_spec_error("udp:239.255.0.1: 4700", "1..65535");
 }
 
 TEST(Factory, UdpGroupThatIsNotMulticastIsNamedInTheError) {

@@ -3,9 +3,10 @@
 //
 // ctest runs each test in its own process, possibly in parallel with the release and the
 // ASan build of the same test, so every process uses its own multicast group (derived from
-// the pid) and every test its own port: no test can see another's frames.
+// all 22 bits of the pid) and every test its own port: no test can see another's frames.
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <linux/can.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -21,6 +22,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <iterator>
 #include <memory>
 #include <string>
@@ -29,16 +31,37 @@
 #include <vector>
 
 #include "can/can_backends.hpp"
+#include "can/udp_socket.hpp"
 
 namespace cdli::can {
 namespace {
 
 constexpr std::uint8_t kFdLens[] = {0U, 1U, 2U, 3U, 4U, 5U, 6U, 7U, 8U, 12U, 16U, 20U, 24U, 32U, 48U, 64U};
 
-// 239.0.0.0/8 is administratively scoped; the bus's TTL 0 keeps it on the host anyway.
+// 239.0.0.0/8 is administratively scoped; the bus's TTL 0 keeps it on the host anyway. The low
+// 24 bits of the pid go into the last three octets: pid_max is at most 2^22 (4194304), so two
+// live processes never share a group. Multicast addresses have no network or broadcast
+// address, so octets of 0 or 255 (e.g. 239.0.1.255) are ordinary groups.
 std::string test_group() {
   const auto pid = static_cast<std::uint32_t>(::getpid());
-  return "239.77." + std::to_string((pid >> 8U) & 0xFFU) + "." + std::to_string(pid & 0xFFU);
+  return "239." + std::to_string((pid >> 16U) & 0xFFU) + "." + std::to_string((pid >> 8U) & 0xFFU) + "." +
+         std::to_string(pid & 0xFFU);
+}
+
+// Sum over CPUs of /proc/net/softnet_stat's second column: packets the kernel dropped because a
+// CPU's input backlog (netdev_max_backlog) was full. Loopback datagrams pass through that
+// backlog before any socket sees them, so such drops are invisible to SO_RXQ_OVFL. Host-wide,
+// so a delta is an upper bound on what this test lost there. 0 when the file is unreadable.
+std::uint64_t softnet_dropped() {
+  std::ifstream in("/proc/net/softnet_stat");
+  std::uint64_t total = 0U;
+  std::string processed;
+  std::string dropped;
+  std::string rest;
+  while (in >> processed >> dropped && std::getline(in, rest)) {
+    total += std::stoull(dropped, nullptr, 16);
+  }
+  return total;
 }
 
 // One port per test so tests run back to back in one process never share a bus.
@@ -54,6 +77,8 @@ enum TestPort : std::uint16_t {
   kPortFactory,
   kPortOverflow,
   kPortLoad,
+  kPortSkipCap,
+  kPortRcvBuf,
 };
 
 std::unique_ptr<CanPort> open_udp(TestPort port) {
@@ -192,8 +217,15 @@ TEST(UdpBus, FiltersPassMatchingIdsAndCountTheRest) {
   EXPECT_EQ(b->counters().rx_filtered, (0x30U - 16U) + 1U);
   EXPECT_EQ(b->counters().rx_frames, 17U);
 
-  Filter too_many[kMaxFilters + 1U]{};
+  // Refused changes leave the previous set in force: 0x200 stays filtered, 0x321 passes.
+  Filter too_many[kMaxFilters + 1U]{};  // {0, 0} would accept everything, had it been installed
   EXPECT_EQ(b->set_filters(too_many, kMaxFilters + 1U), PortStatus::kTooManyFilters);
+  EXPECT_EQ(b->set_filters(nullptr, 2U), PortStatus::kInvalidFrame);
+  ASSERT_EQ(a->send(make_frame(0x200U, 1U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(a->send(make_frame(0x321U, 1U, kFlagNone)), PortStatus::kOk);
+  ASSERT_EQ(receive_within(*b, f), PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x321U);
+  EXPECT_EQ(b->counters().rx_filtered, (0x30U - 16U) + 2U);
   ASSERT_EQ(b->set_filters(nullptr, 0U), PortStatus::kOk);
   ASSERT_EQ(a->send(make_frame(0x555U, 1U, kFlagNone)), PortStatus::kOk);
   ASSERT_EQ(receive_within(*b, f), PortStatus::kOk);
@@ -293,17 +325,22 @@ TEST(UdpBus, MalformedDatagramsAreDroppedAndCounted) {
 }
 
 // The kernel drops datagrams when a receiver's socket queue is full; SO_RXQ_OVFL makes
-// the loss visible in rx_overflow, so received + overflow accounts for every frame sent.
+// the loss visible in rx_overflow, so received + overflow accounts for every frame sent, except
+// what the softnet backlog dropped before any socket saw it (counted in /proc/net/softnet_stat).
 TEST(UdpBus, FullSocketQueueCountsOverflow) {
   auto a = open_udp(kPortOverflow);
   auto b = open_udp(kPortOverflow);
   ASSERT_TRUE(a && b);
-  // About three times what fits in the 8 MiB (4 MiB doubled) receive buffer. Short pauses let
-  // deferred softirq work run, so the loopback device's backlog (which would drop silently,
-  // before any socket sees the datagram) never fills; only b's socket queue does.
-  constexpr std::uint32_t kSent = 30000U;
+  const int rcvbuf = detail::udp_rcvbuf_bytes(*b);
+  ASSERT_GT(rcvbuf, 0);
+  // A datagram costs more than 512 bytes of the buffer (the sk_buff and its shared info alone
+  // do), so 3 * rcvbuf / 512 is at least three times what fits, whatever size was granted.
+  const std::uint32_t to_send = 3U * (static_cast<std::uint32_t>(rcvbuf) / 512U);
+  // Short pauses let deferred softirq work run, so the loopback device's backlog rarely fills;
+  // b's socket queue does.
+  const std::uint64_t softnet_before = softnet_dropped();
   std::uint32_t sent = 0U;
-  while (sent < kSent) {
+  while (sent < to_send) {
     const PortStatus s = a->send(make_frame(0x10U, 8U, kFlagNone));
     if (s == PortStatus::kOk) {
       ++sent;
@@ -317,18 +354,143 @@ TEST(UdpBus, FullSocketQueueCountsOverflow) {
   }
   settle();
   Frame f;
+  std::uint64_t held = 0U;
   while (b->receive(f) == PortStatus::kOk) {
+    ++held;
   }
   // Drops are reported with the next datagram queued after them: send one more.
   ASSERT_EQ(a->send(make_frame(0x11U, 1U, kFlagNone)), PortStatus::kOk);
+  ++sent;
   ASSERT_EQ(receive_within(*b, f), PortStatus::kOk);
   EXPECT_EQ(f.id, 0x11U);
+  const std::uint64_t softnet = softnet_dropped() - softnet_before;
   const PortCounters& c = b->counters();
-  std::printf("[ overflow ] sent %u, received %llu, rx_overflow %llu\n", kSent + 1U,
-              static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.rx_overflow));
+  const std::uint64_t accounted = c.rx_frames + c.rx_overflow;
+  std::printf(
+      "[ overflow ] SO_RCVBUF granted %d bytes, held %llu datagrams (~%llu bytes each); sent %u, received "
+      "%llu, rx_overflow %llu, softnet backlog drops meanwhile %llu\n",
+      rcvbuf, static_cast<unsigned long long>(held),
+      static_cast<unsigned long long>((held == 0U) ? 0U : static_cast<std::uint64_t>(rcvbuf) / held), sent,
+      static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.rx_overflow),
+      static_cast<unsigned long long>(softnet));
   EXPECT_GT(c.rx_overflow, 0U);
-  EXPECT_EQ(c.rx_frames + c.rx_overflow, kSent + 1U);
+  EXPECT_LE(accounted, sent) << "more frames accounted for than were sent";
+  // Every frame was received, counted as overflow, or (at most `softnet` of them) dropped in the
+  // backlog; with no backlog drops this is exact equality.
+  EXPECT_GE(accounted + softnet, sent) << "received " << c.rx_frames << " + overflow " << c.rx_overflow
+                                       << " + softnet drops " << softnet << " < sent " << sent;
   EXPECT_EQ(c.rx_invalid, 0U);
+}
+
+// receive() drops at most a bounded number of datagrams per call, then says "nothing more this
+// cycle" (kWouldBlock) even though more are queued; the next calls continue.
+TEST(UdpBus, ReceiveSkipsABoundedNumberOfBadDatagramsPerCall) {
+  auto rx = open_udp(kPortSkipCap);
+  auto witness = open_udp(kPortSkipCap);
+  auto sender = open_udp(kPortSkipCap);
+  ASSERT_TRUE(rx && witness && sender);
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0) << std::strerror(errno);
+  in_addr lo{};
+  lo.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::setsockopt(fd, IPPROTO_IP, IP_MULTICAST_IF, &lo, sizeof(lo)), 0) << std::strerror(errno);
+  const int ttl = 0;
+  ASSERT_EQ(::setsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof(ttl)), 0) << std::strerror(errno);
+  sockaddr_in dst{};
+  dst.sin_family = AF_INET;
+  dst.sin_port = htons(kPortSkipCap);
+  ASSERT_EQ(::inet_pton(AF_INET, test_group().c_str(), &dst.sin_addr), 1);
+  constexpr std::uint64_t kBad = 100U;
+  const std::uint8_t junk[16] = {};
+  for (std::uint64_t i = 0U; i < kBad; ++i) {
+    ASSERT_EQ(::sendto(fd, junk, sizeof(junk), 0, reinterpret_cast<const sockaddr*>(&dst), sizeof(dst)),
+              static_cast<ssize_t>(sizeof(junk)))
+        << std::strerror(errno);
+  }
+  ASSERT_EQ(::close(fd), 0);
+  ASSERT_EQ(sender->send(make_frame(0x77U, 1U, kFlagNone)), PortStatus::kOk);
+  // Multicast delivers each datagram to every member in one pass and in order, so once the
+  // witness has the good frame (sent last), rx's queue holds all 101.
+  Frame f;
+  ASSERT_EQ(receive_within(*witness, f), PortStatus::kOk);
+  ASSERT_EQ(f.id, 0x77U);
+  EXPECT_EQ(witness->counters().rx_invalid, kBad);
+
+  std::uint64_t calls = 0U;
+  PortStatus s = PortStatus::kWouldBlock;
+  while ((s == PortStatus::kWouldBlock) && (calls < 10U)) {
+    const std::uint64_t before = rx->counters().rx_invalid;
+    s = rx->receive(f);
+    ++calls;
+    const std::uint64_t skipped = rx->counters().rx_invalid - before;
+    EXPECT_LE(skipped, 32U) << "call " << calls;
+    if (s == PortStatus::kWouldBlock) {
+      EXPECT_EQ(skipped, 32U) << "call " << calls << " gave up early";
+    }
+  }
+  ASSERT_EQ(s, PortStatus::kOk);
+  EXPECT_EQ(f.id, 0x77U);
+  EXPECT_EQ(calls, 4U);  // 32 + 32 + 32 skipped, then 4 more and the frame
+  EXPECT_EQ(rx->counters().rx_invalid, kBad);
+}
+
+// The send socket's options are what keeps a simulated bus on this host: checked on a socket
+// made by the very function open_udp_bus() uses.
+TEST(UdpBus, SendSocketStaysOnTheHost) {
+  sockaddr_in self{};
+  std::string error;
+  const int fd = detail::open_udp_tx_socket(&self, &error);
+  ASSERT_GE(fd, 0) << error;
+  int ttl = -1;
+  socklen_t len = sizeof(ttl);
+  ASSERT_EQ(::getsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, &len), 0) << std::strerror(errno);
+  EXPECT_EQ(ttl, 0) << "a multicast TTL above 0 lets frames leave the host";
+  in_addr ifaddr{};
+  len = sizeof(ifaddr);
+  ASSERT_EQ(::getsockopt(fd, IPPROTO_IP, IP_MULTICAST_IF, &ifaddr, &len), 0) << std::strerror(errno);
+  EXPECT_EQ(ntohl(ifaddr.s_addr), INADDR_LOOPBACK);
+  int loop = -1;
+  len = sizeof(loop);
+  ASSERT_EQ(::getsockopt(fd, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, &len), 0) << std::strerror(errno);
+  EXPECT_EQ(loop, 1) << "without multicast loopback no other node on this host sees a frame";
+  EXPECT_EQ(self.sin_family, AF_INET);
+  EXPECT_EQ(ntohl(self.sin_addr.s_addr), INADDR_LOOPBACK);
+  EXPECT_NE(self.sin_port, 0U);
+  const int flags = ::fcntl(fd, F_GETFL);
+  EXPECT_NE(flags & O_NONBLOCK, 0);
+  const int fd_flags = ::fcntl(fd, F_GETFD);
+  EXPECT_NE(fd_flags & FD_CLOEXEC, 0);
+  ASSERT_EQ(::close(fd), 0);
+}
+
+// The receive buffer is what the kernel granted, read back, not what was asked for.
+TEST(UdpBus, ReceiveBufferSizeIsReadBack) {
+  sockaddr_in group{};
+  group.sin_family = AF_INET;
+  group.sin_port = htons(kPortRcvBuf);
+  ASSERT_EQ(::inet_pton(AF_INET, test_group().c_str(), &group.sin_addr), 1);
+  int granted = 0;
+  std::string error;
+  const int fd = detail::open_udp_rx_socket(group, &granted, &error);
+  ASSERT_GE(fd, 0) << error;
+  int now = 0;
+  socklen_t len = sizeof(now);
+  ASSERT_EQ(::getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &now, &len), 0) << std::strerror(errno);
+  EXPECT_EQ(granted, now);
+  int ovfl = 0;
+  len = sizeof(ovfl);
+  ASSERT_EQ(::getsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &ovfl, &len), 0) << std::strerror(errno);
+  EXPECT_EQ(ovfl, 1);
+  ASSERT_EQ(::close(fd), 0);
+  std::printf("[ rcvbuf   ] requested %d, granted %d (net.core.rmem_max caps it without CAP_NET_ADMIN)\n",
+              detail::kUdpRcvBufRequest, granted);
+
+  auto port = open_udp(kPortRcvBuf);
+  ASSERT_TRUE(port);
+  EXPECT_EQ(detail::udp_rcvbuf_bytes(*port), granted);
+  OpenResult mem = open_mem_bus("not-udp");
+  ASSERT_NE(mem.port, nullptr);
+  EXPECT_EQ(detail::udp_rcvbuf_bytes(*mem.port), -1);
 }
 
 TEST(UdpBus, EmptyBusReturnsWouldBlock) {
@@ -376,12 +538,16 @@ TEST(UdpBus, FactorySpecOpensAWorkingBus) {
 // listens. Each sender sends one frame per cycle carrying its index and a per-sender
 // sequence number, so each receiver detects loss, duplication and reordering per sender.
 // Sending and draining happen in this one thread, after each other, paced by absolute
-// deadlines: a stalled thread delays the cycles but cannot overrun a socket queue.
+// deadlines: a stalled thread delays the cycles but cannot overrun a socket queue. After a
+// stall of more than kMaxCatchUpCycles the schedule restarts from now instead of sending every
+// missed cycle back to back (a burst no real node sends); the skipped slots are reported, and
+// every frame that was sent must still arrive.
 
 constexpr std::size_t kNodes = 10U;
 constexpr std::size_t kSenders = 9U;
 constexpr std::uint32_t kCycles = 10000U;
 constexpr long kCycleNs = 1000000L;
+constexpr long kMaxCatchUpCycles = 3L;
 
 struct SenderProfile {
   std::uint32_t id;
@@ -502,6 +668,8 @@ TEST(UdpBusLoad, TenNodesNineFramesPerMsFor10s_NoLoss) {
   std::uint64_t send_failures = 0U;
   std::uint64_t rx_errors = 0U;
   std::uint64_t late_cycles = 0U;
+  std::uint64_t skipped_slots = 0U;
+  std::uint64_t restarts = 0U;
   long max_late_ns = 0L;
 
   timespec start{};
@@ -537,10 +705,17 @@ TEST(UdpBusLoad, TenNodesNineFramesPerMsFor10s_NoLoss) {
     ASSERT_EQ(::clock_gettime(CLOCK_MONOTONIC, &now), 0);
     const long late = diff_ns(now, deadline);
     if (late > kCycleNs) {
-      ++late_cycles;  // woke more than a whole cycle late: the following cycles catch up
+      ++late_cycles;  // woke more than a whole cycle late
     }
     if (late > max_late_ns) {
       max_late_ns = late;
+    }
+    if (late > (kMaxCatchUpCycles * kCycleNs)) {
+      // A long stall (preemption, a loaded CI machine): catching up would send the missed
+      // cycles' frames as one burst. Restart the schedule instead, as a node's timer would.
+      skipped_slots += static_cast<std::uint64_t>(late / kCycleNs);
+      ++restarts;
+      deadline = now;
     }
   }
   timespec end{};
@@ -573,9 +748,11 @@ TEST(UdpBusLoad, TenNodesNineFramesPerMsFor10s_NoLoss) {
   std::uint64_t would_block_total = 0U;
   std::printf(
       "[ load     ] %zu nodes, %zu senders, %u cycles of 1 ms in %.3f s (%llu cycles woke >1 ms late, max "
-      "lateness %.3f ms)\n",
+      "lateness %.3f ms; %llu schedule restarts after >%ld ms stalls skipped %llu cycle slots)\n",
       kNodes, kSenders, kCycles, static_cast<double>(diff_ns(end, start)) / 1e9,
-      static_cast<unsigned long long>(late_cycles), static_cast<double>(max_late_ns) / 1e6);
+      static_cast<unsigned long long>(late_cycles), static_cast<double>(max_late_ns) / 1e6,
+      static_cast<unsigned long long>(restarts), kMaxCatchUpCycles, static_cast<unsigned long long>(skipped_slots));
+  std::printf("[ load     ] receive buffer granted: %d bytes per node\n", detail::udp_rcvbuf_bytes(*ports[0]));
   for (std::size_t n = 0U; n < kNodes; ++n) {
     const ReceiverTally& t = tallies[n];
     const PortCounters& c = ports[n]->counters();
@@ -620,6 +797,7 @@ TEST(UdpBusLoad, TenNodesNineFramesPerMsFor10s_NoLoss) {
   RecordProperty("frames_sent", std::to_string(sent));
   RecordProperty("frames_received", std::to_string(received_total));
   RecordProperty("frames_expected", std::to_string(expected_total));
+  RecordProperty("skipped_cycle_slots", std::to_string(skipped_slots));
 
   EXPECT_EQ(sent, static_cast<std::uint64_t>(kSenders) * kCycles);
   EXPECT_EQ(send_failures, 0U);

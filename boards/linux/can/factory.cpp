@@ -31,9 +31,10 @@ bool starts_with(std::string_view s, std::string_view prefix) {
   return s.substr(0U, prefix.size()) == prefix;
 }
 
-// Strict decimal 1..65535: no sign, no spaces, no hex, so a typo cannot pick another port.
+// Strict decimal 1..65535: no sign, no spaces, no hex, no leading zero (which some tools read
+// as octal: "04700" is 2496 to them), so a typo cannot pick another port.
 bool parse_port(std::string_view text, std::uint16_t& out) {
-  if (text.empty() || (text.size() > 5U)) {
+  if (text.empty() || (text.size() > 5U) || (text[0] == '0')) {
     return false;
   }
   std::uint32_t value = 0U;
@@ -80,7 +81,7 @@ OpenResult open_port(std::string_view spec) {
     if (!parse_port(port_text, port)) {
       std::string why = "port \"";
       why.append(port_text);
-      why += "\" is not a decimal number in 1..65535";
+      why += "\" is not a decimal number in 1..65535 without leading zeros";
       return spec_error(spec, why);
     }
     return open_udp_bus(group, port);

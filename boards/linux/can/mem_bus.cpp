@@ -24,12 +24,15 @@
 #include <vector>
 
 #include "can/can_backends.hpp"
+#include "can/mem_bus_internal.hpp"
 
 namespace cdli::can {
 namespace {
 
-// 1024 frames: more than a second of a 1 kHz node's traffic at several frames per cycle,
-// so only a test that stops draining on purpose overflows it.
+// 1024 frames (72 KiB per port): about 110 ms of a full bus at 9 frames per 1 ms cycle, i.e.
+// more than 100 lockstep steps without draining. A lockstep test drains every port every
+// step, so only a test that stops draining on purpose overflows it; a ring big enough for
+// seconds of traffic would only cost memory per port without catching anything more.
 constexpr std::size_t kRingCapacity = 1024U;
 // Ports per bus reserved at the bus's creation; more are allowed (the vector grows in open).
 constexpr std::size_t kExpectedPorts = 16U;
@@ -110,14 +113,23 @@ class MemPort final : public CanPort {
   }
 
   [[nodiscard]] PortStatus receive(Frame& frame) override {
-    if (count_ == 0U) {
-      return PortStatus::kWouldBlock;
+    // Frames queued before the last set_filters() passed the old set; they are filtered again
+    // here, as SocketCAN's receive() does with frames the kernel queued under the old set. The
+    // loop is bounded by the ring (at most kRingCapacity in-memory comparisons), so no
+    // separate skip limit is needed to keep a call short.
+    while (count_ != 0U) {
+      const Frame& queued = ring_[head_];
+      head_ = (head_ + 1U) % kRingCapacity;
+      --count_;
+      if (!filters_accept(filters_, n_filters_, queued.id)) {
+        ++counters_.rx_filtered;
+        continue;
+      }
+      frame = queued;
+      ++counters_.rx_frames;
+      return PortStatus::kOk;
     }
-    frame = ring_[head_];
-    head_ = (head_ + 1U) % kRingCapacity;
-    --count_;
-    ++counters_.rx_frames;
-    return PortStatus::kOk;
+    return PortStatus::kWouldBlock;
   }
 
   [[nodiscard]] PortStatus set_filters(const Filter* filters, std::size_t n) override {
@@ -165,6 +177,17 @@ class MemPort final : public CanPort {
 };
 
 }  // namespace
+
+namespace detail {
+
+std::size_t mem_bus_port_count(std::string_view name) {
+  const std::lock_guard<std::mutex> lock(registry_mutex());
+  const auto& buses = registry();
+  const auto found = buses.find(name);
+  return (found == buses.end()) ? 0U : found->second->ports.size();
+}
+
+}  // namespace detail
 
 OpenResult open_mem_bus(std::string_view name) {
   OpenResult result;

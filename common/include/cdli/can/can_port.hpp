@@ -78,10 +78,11 @@ struct PortCounters {
   std::uint64_t rx_frames{0U};
   std::uint64_t tx_would_block{0U};  // ENOBUFS / full queue: frame not sent, counted
   std::uint64_t tx_invalid{0U};
-  std::uint64_t rx_invalid{0U};   // malformed frames received and dropped
-  std::uint64_t rx_filtered{0U};  // dropped by a software filter
-  std::uint64_t rx_overflow{0U};  // lost because the receive queue was full
-  std::uint64_t error_frames{0U};
+  std::uint64_t tx_bus_off{0U};    // refused with kBusOff: the controller was bus-off
+  std::uint64_t rx_invalid{0U};    // malformed frames received and dropped
+  std::uint64_t rx_filtered{0U};   // dropped by a software filter
+  std::uint64_t rx_overflow{0U};   // lost because the receive queue was full
+  std::uint64_t error_frames{0U};  // SocketCAN: also those the kernel dropped before we read them
   std::uint64_t bus_off_events{0U};
   std::uint64_t error_passive_events{0U};
   std::uint64_t io_errors{0U};
@@ -96,10 +97,15 @@ class CanPort {
   CanPort(CanPort&&) = delete;
   CanPort& operator=(CanPort&&) = delete;
 
-  // Never blocks. kWouldBlock when the transmit queue is full (counted).
+  // Never blocks. kWouldBlock when the transmit queue is full (counted); kBusOff while the
+  // controller is bus-off (counted in tx_bus_off).
   [[nodiscard]] virtual PortStatus send(const Frame& frame) = 0;
   // Never blocks. kWouldBlock when no frame is pending. Error frames are consumed
   // internally (they update state() and counters()) and never returned as data.
+  // Malformed, foreign and filtered frames are dropped and counted; a call skips only a
+  // bounded number of them, then returns kWouldBlock even though more may be queued:
+  // "nothing more this cycle", so a flood of bad frames cannot stretch a control cycle.
+  // The next call continues where this one stopped.
   [[nodiscard]] virtual PortStatus receive(Frame& frame) = 0;
   // Replaces the filter set; n == 0 accepts everything.
   [[nodiscard]] virtual PortStatus set_filters(const Filter* filters, std::size_t n) = 0;
