@@ -24,12 +24,8 @@ Transition transition(State s, Event e, const Guards& g) {
       if (e == Event::kDisarm) return Transition{State::kIdle, true};
       return refuse;
     case State::kPretension:
-      if (e == Event::kTrackSetpoint) return Transition{State::kActive, true};
-      if (e == Event::kDisarm) return Transition{State::kIdle, true};
-      if (e == Event::kSetpointTimeout) return Transition{State::kTimeout, true};
-      if (e == Event::kFault) return Transition{State::kFault, true};
-      return refuse;
     case State::kActive:
+      // A fresh track setpoint makes PRETENSION active (and keeps ACTIVE active).
       if (e == Event::kTrackSetpoint) return Transition{State::kActive, true};
       if (e == Event::kDisarm) return Transition{State::kIdle, true};
       if (e == Event::kSetpointTimeout) return Transition{State::kTimeout, true};

@@ -107,7 +107,7 @@ class FakeCan final : public can::CanPort {
   static constexpr std::size_t kDepth = 64U;
   can::PortStatus send(const can::Frame& f) override {
     if (bus_off) {
-      ++bus_off_refused;
+      ++counters_.tx_bus_off;
       return can::PortStatus::kBusOff;
     }
     if (tx_full || tx_count >= kDepth) {
@@ -152,7 +152,6 @@ class FakeCan final : public can::CanPort {
   std::size_t n_filters{0U};
   bool tx_full{false};
   bool bus_off{false};
-  std::uint32_t bus_off_refused{0U};
 
  private:
   can::PortCounters counters_{};

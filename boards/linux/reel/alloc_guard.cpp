@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <new>
 
+// The linker's --wrap mandates these reserved names.
+// NOLINTBEGIN(bugprone-reserved-identifier)
 extern "C" {
 void* __real_malloc(std::size_t n);
 void* __real_calloc(std::size_t n, std::size_t m);
@@ -72,6 +74,7 @@ void __wrap_free(void* p) {
   __real_free(p);
 }
 }
+// NOLINTEND(bugprone-reserved-identifier)
 
 namespace {
 void* checked_new(std::size_t n) {

@@ -145,7 +145,7 @@ std::string LinuxBoard::open(const LinuxBoardOptions& opt) {
 
 void LinuxBoard::watchdog_loop() {
   while (!stop_.load()) {
-    timespec ts{0, 10 * 1000 * 1000};
+    timespec ts{0, 10L * 1000L * 1000L};
     (void)nanosleep(&ts, nullptr);
     const std::uint64_t age_ns = mono_ns() - wd_.last_kick_ns.load(std::memory_order_relaxed);
     if (age_ns > static_cast<std::uint64_t>(watchdog_ms_) * 1000000ULL) {
