@@ -13,7 +13,7 @@ GEN        := $(shell command -v ninja >/dev/null 2>&1 && echo Ninja || echo "Un
 FUZZ_SECONDS ?= 600
 export CYCLONEDDS_URI := file://$(CURDIR)/scripts/cyclonedds-loopback.xml
 
-.PHONY: setup build asan test test-unit test-asan test-fuzz test-vm demo bench lint fuzz firmware flash clean docs
+.PHONY: setup build asan test test-unit test-asan test-fuzz test-vm demo bench lint fuzz firmware flash firmware-test clean docs
 
 setup:
 	@./scripts/setup.sh
@@ -62,11 +62,22 @@ docs: build
 lint: build
 	@./scripts/lint.sh $(REL)
 
-firmware:
-	@echo "make firmware: the STM32G474 target is not built yet (see the firmware-target issue)" >&2
-	@exit 1
+# The reel firmware (separate ARM CMake trees, build/arm-*): ELF, BIN, HEX, map file and size report.
+BOARD ?= stm32g474
+firmware: setup
+	@./scripts/firmware/build.sh $(BOARD) $(BUILD)
+	@if [ "$(BOARD)" = stm32g474 ]; then \
+	  cat $(BUILD)/arm-stm32g474/cdli-reel-stm32g474.size.txt; \
+	  ./scripts/firmware/check-budgets.sh $(BUILD)/arm-stm32g474/cdli-reel-stm32g474.elf; \
+	  ls -1 $(BUILD)/arm-stm32g474/cdli-reel-stm32g474.{elf,bin,hex,map}; fi
 
+# Flashes over SWD with openocd (target/stm32g4x.cfg) or FLASH_TOOL=st-flash; needs the board.
 flash: firmware
+	@./scripts/firmware/flash.sh $(BUILD)/arm-$(BOARD)/cdli-reel-$(BOARD).elf $${FLASH_TOOL:-openocd}
+
+# Every ARM check: budgets, no-heap, stack, the FWTEST cases on Cortex-M4F under QEMU, instruction counts.
+firmware-test: setup
+	@./scripts/firmware/test-arm.sh $(BUILD)
 
 clean:
 	@rm -rf $(BUILD)

@@ -34,7 +34,9 @@ set(CDLI_ARM_NO_HEAP_WRAPS
   _ZnwjSt11align_val_t _ZnajSt11align_val_t
   _ZnwjSt11align_val_tRKSt9nothrow_t _ZnajSt11align_val_tRKSt9nothrow_t
 )
-set(CDLI_ARM_LINK_OPTIONS -nostartfiles -Wl,--gc-sections -Wl,--no-warn-rwx-segments)
+# --emit-relocs keeps the relocations in the ELF (not in the BIN/HEX): stack.py tells a stored
+# function address from a constant that merely looks like one.
+set(CDLI_ARM_LINK_OPTIONS -nostartfiles -Wl,--gc-sections -Wl,--no-warn-rwx-segments -Wl,--emit-relocs)
 foreach(sym IN LISTS CDLI_ARM_NO_HEAP_WRAPS)
   list(APPEND CDLI_ARM_LINK_OPTIONS -Wl,--wrap=${sym})
 endforeach()

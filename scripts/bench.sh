@@ -14,3 +14,13 @@ while IFS= read -r b; do
 done < <(find "$dir/tests/bench" -maxdepth 1 -type f -name 'bench_*' -perm -u+x | sort)
 [ "$found" -eq 1 ] || { echo "bench: no benchmark programs in $dir/tests/bench" >&2; exit 1; }
 echo "bench: JSON results in $out/"
+# The reel firmware on Cortex-M4F: instructions per tension-control step and per fast tick
+# (QEMU -icount, deterministic). Skipped, not failed, where the ARM toolchain is missing.
+root=$(cd "$(dirname "$0")/.." && pwd)
+if command -v arm-none-eabi-g++ >/dev/null 2>&1 && command -v qemu-system-arm >/dev/null 2>&1; then
+  echo "== firmware instruction counts (Cortex-M4F, qemu mps2-an386 -icount)"
+  "$root/scripts/firmware/build.sh" qemu-m4 "$root/build" >"$out/arm-build.log" 2>&1 || { tail -20 "$out/arm-build.log" >&2; exit 1; }
+  "$root/scripts/firmware/bench-m4.sh" "$root/build" | tee "$out/firmware-insns.txt"
+else
+  echo "bench: no arm-none-eabi-g++/qemu-system-arm: firmware instruction counts skipped"
+fi
