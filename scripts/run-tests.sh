@@ -34,4 +34,7 @@ cmake --build "$BUILD/fuzz" -j "$JOBS" --target fuzz_frame_decoder >/dev/null
 step "SocketCAN in a VM (release and ASan + UBSan builds, one boot)"
 ./scripts/vm/socketcan-vm.sh "$BUILD/release" "$BUILD/asan"
 
+step "the firmware on its target: ARM builds, budgets, no-heap link, stack, Cortex-M4 tests in QEMU"
+./scripts/firmware/test-arm.sh "$BUILD"
+
 step "all tests passed"

@@ -22,26 +22,20 @@ void put_le(std::uint8_t* p, std::uint32_t raw, std::uint8_t size) {
   return raw;
 }
 
-// Raw bits as a signed/unsigned integer value of the wire type.
-[[nodiscard]] double raw_to_number(WireType w, std::uint32_t raw) {
+// Raw bits as the wire type's integer value (f32 fields are handled apart).
+[[nodiscard]] std::int64_t raw_to_int(WireType w, std::uint32_t raw) {
   switch (w) {
-    case WireType::i8:
-      return static_cast<double>(static_cast<std::int8_t>(static_cast<std::uint8_t>(raw)));
-    case WireType::i16:
-      return static_cast<double>(static_cast<std::int16_t>(static_cast<std::uint16_t>(raw)));
-    case WireType::i32:
-      return static_cast<double>(static_cast<std::int32_t>(raw));
-    case WireType::f32: {
-      float f = 0.0F;
-      std::memcpy(&f, &raw, sizeof(f));
-      return static_cast<double>(f);
-    }
-    default:
-      return static_cast<double>(raw);
+    case WireType::i8: return static_cast<std::int8_t>(static_cast<std::uint8_t>(raw & 0xFFU));
+    case WireType::i16: return static_cast<std::int16_t>(static_cast<std::uint16_t>(raw & 0xFFFFU));
+    case WireType::i32: return static_cast<std::int32_t>(raw);
+    default: return static_cast<std::int64_t>(raw);
   }
 }
 
-// Physical value to raw bits; false when not finite or outside [min, max] after rounding.
+[[nodiscard]] bool is_unscaled(const FieldSpec& f) { return (f.scale == 1.0) && (f.offset == 0.0); }
+
+// Physical value to raw bits; false when not finite or outside [min, max] after rounding. Only
+// a subtraction, a multiplication and a comparison in double, no division or floor.
 [[nodiscard]] bool to_raw(const FieldSpec& f, double phys, std::uint32_t& raw) {
   if (!std::isfinite(phys)) {
     return false;
@@ -54,30 +48,29 @@ void put_le(std::uint8_t* p, std::uint32_t raw, std::uint8_t size) {
     std::memcpy(&raw, &x, sizeof(raw));
     return true;
   }
-  const double r = std::floor(((phys - f.offset) / f.scale) + 0.5);
-  const double rmin = std::floor(((f.min - f.offset) / f.scale) + 0.5);
-  const double rmax = std::floor(((f.max - f.offset) / f.scale) + 0.5);
-  if ((r < rmin) || (r > rmax)) {
+  const double q = is_unscaled(f) ? phys : ((phys - f.offset) * f.inv_scale);
+  // Reject before converting, so the conversion never overflows.
+  if ((q < (static_cast<double>(f.raw_min) - 0.5)) || (q >= (static_cast<double>(f.raw_max) + 0.5))) {
     return false;
   }
-  if (wire_signed(f.wire)) {
-    raw = static_cast<std::uint32_t>(static_cast<std::int32_t>(r));
-  } else {
-    raw = static_cast<std::uint32_t>(r);
+  const std::int64_t r = cx_round(q);
+  if ((r < f.raw_min) || (r > f.raw_max)) {
+    return false;
   }
+  raw = static_cast<std::uint32_t>(r & 0xFFFFFFFFLL);
   return true;
 }
 
 [[nodiscard]] bool from_raw(const FieldSpec& f, std::uint32_t raw, double& phys) {
-  const double n = raw_to_number(f.wire, raw);
   if (f.wire == WireType::f32) {
-    phys = n;
-    return std::isfinite(n) && (n >= f.min) && (n <= f.max);
+    float x = 0.0F;
+    std::memcpy(&x, &raw, sizeof(x));
+    phys = static_cast<double>(x);
+    return std::isfinite(phys) && (phys >= f.min) && (phys <= f.max);
   }
-  const double rmin = std::floor(((f.min - f.offset) / f.scale) + 0.5);
-  const double rmax = std::floor(((f.max - f.offset) / f.scale) + 0.5);
-  phys = (n * f.scale) + f.offset;
-  return (n >= rmin) && (n <= rmax);
+  const std::int64_t n = raw_to_int(f.wire, raw);
+  phys = is_unscaled(f) ? static_cast<double>(n) : ((static_cast<double>(n) * f.scale) + f.offset);
+  return (n >= f.raw_min) && (n <= f.raw_max);
 }
 
 // CRC over data ID and epoch (little-endian), then the payload up to the CRC field; the

@@ -19,11 +19,15 @@ struct TaskSpec {
 };
 
 // Table order is priority order when several tasks are due in the same pass.
+// Budgets from the Cortex-M4 instruction counts (docs/firmware-target.md, `make bench`): a plain
+// fast tick is ~1 400 instructions (8 us at 170 MHz), one with a setpoint frame to decode
+// ~5 800, a status pass ~8 300, a telemetry pass up to ~29 000 (the codec's double precision
+// is software on the M4F).
 inline constexpr TaskSpec kTaskTable[] = {
-    {TaskId::kControl, "control+safety", 0U, 40U},          // >= 5 kHz on the MCU: signal path, safety, PI
-    {TaskId::kStatus, "status", 1000U, 20U},                // ReelStatus at 1 kHz (and the CAN receive path)
-    {TaskId::kTelemetry, "telemetry", 10000U, 20U},         // ReelTelemetry at 100 Hz
-    {TaskId::kHeartbeat, "heartbeat", 100000U, 20U},        // NodeHeartbeat at 10 Hz
+    {TaskId::kControl, "control+safety", 0U, 60U},          // >= 5 kHz: signal path, CAN rx, safety, PID
+    {TaskId::kStatus, "status", 1000U, 70U},                // ReelStatus at 1 kHz
+    {TaskId::kTelemetry, "telemetry", 10000U, 250U},        // ReelTelemetry at 100 Hz
+    {TaskId::kHeartbeat, "heartbeat", 100000U, 150U},       // NodeHeartbeat at 10 Hz
     {TaskId::kHousekeeping, "housekeeping", 10000U, 200U},  // parameter saves, self-test requests
 };
 inline constexpr std::size_t kTaskCount = sizeof(kTaskTable) / sizeof(kTaskTable[0]);

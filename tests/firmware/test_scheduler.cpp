@@ -41,13 +41,13 @@ FWTEST(Scheduler, AnOverrunIsCountedAgainstTheBudget) {
   Scheduler s(200U, 1.0F);
   Counter c;
   c.clock = &clk;
-  c.cost_us[0] = 50U;  // budget 40 us
+  c.cost_us[0] = 70U;  // budget 60 us
   for (int k = 0; k < 10; ++k) {
     (void)s.poll(clk, c);
     clk.t_us += 200U;
   }
   FW_EXPECT_EQ(s.stats(TaskId::kControl).overruns, 10U);
-  FW_EXPECT_EQ(s.stats(TaskId::kControl).max_us, 50U);
+  FW_EXPECT_EQ(s.stats(TaskId::kControl).max_us, 70U);
   FW_EXPECT_EQ(s.stats(TaskId::kStatus).overruns, 0U);
 }
 

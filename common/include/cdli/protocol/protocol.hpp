@@ -106,7 +106,20 @@ struct FieldSpec {
   double max;
   FieldRole role;
   const char* doc;
+  // Derived at compile time, so the codec needs no division or floor at run time (the M4 does
+  // double precision in software): the raw range and the reciprocal of the scale.
+  std::int64_t raw_min;
+  std::int64_t raw_max;
+  double inv_scale;
 };
+
+// round(x), half away from zero, usable in constant expressions (|x| < 2^62).
+[[nodiscard]] constexpr std::int64_t cx_round(double x) {
+  return (x >= 0.0) ? static_cast<std::int64_t>(x + 0.5) : -static_cast<std::int64_t>(-x + 0.5);
+}
+[[nodiscard]] constexpr std::int64_t raw_of(double phys, double scale, double offset) {
+  return cx_round((phys - offset) / scale);
+}
 
 struct MessageSpec {
   const char* name;
@@ -124,8 +137,10 @@ struct MessageSpec {
 
 // ---- specs, expanded from the table ----
 
-#define CDLI_GEN_FIELD_SPEC(name, wire, ctype, count, scale, offset, unit, mn, mx, role, doc) \
-  FieldSpec{#name, WireType::wire, count, scale, offset, unit, mn, mx, FieldRole::role, doc},
+#define CDLI_GEN_FIELD_SPEC(name, wire, ctype, count, scale, offset, unit, mn, mx, role, doc)        \
+  FieldSpec{#name,  WireType::wire, count, scale, offset, unit, mn, mx, FieldRole::role, doc,           \
+            (WireType::wire == WireType::f32) ? 0 : raw_of(mn, scale, offset),                         \
+            (WireType::wire == WireType::f32) ? 0 : raw_of(mx, scale, offset), 1.0 / (scale)},
 #define CDLI_GEN_FIELD_ARRAY(Name, id_base, id_count, dlc, fd, e2e, rate_hz, rate_per, doc) \
   inline constexpr FieldSpec kFields_##Name[] = {CDLI_FIELDS_##Name(CDLI_GEN_FIELD_SPEC)};
 CDLI_MESSAGES(CDLI_GEN_FIELD_ARRAY)
