@@ -10,7 +10,7 @@ packages=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev libeigen3-dev libyaml-cpp-dev
   cyclonedds-dev cyclonedds-tools libode-dev nlohmann-json3-dev rt-tests
   # tools the tests and reports use
-  gnuplot-nox can-utils iproute2 python3
+  gnuplot-nox can-utils iproute2 python3 bc
   # the SocketCAN VM: qemu under TCG, Debian's own kernel with the CAN modules, busybox as init
   qemu-system-x86 linux-image-amd64 busybox-static cpio
   # the reel board: the ARM toolchain, QEMU for Cortex-M4 tests, flashing tools
