@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// One foot's haptic cycle at 1 kHz, composed in the order of ARCHITECTURE.md step 3-6: the
+// newest contact set (or the frozen one when the VEM is silent), merge and selection, FOP,
+// proxy penetrations and HDR, the pose error of the admittance DOFs, the hybrid law, the
+// passivity controller on the impedance DOFs. No allocation, bounded, errors as values.
+#include "cdli/haptics/contact_geometry.hpp"
+#include "cdli/haptics/contact_set.hpp"
+#include "cdli/haptics/fop.hpp"
+#include "cdli/haptics/hdr.hpp"
+#include "cdli/haptics/hybrid_control.hpp"
+#include "cdli/haptics/passivity.hpp"
+#include "cdli/haptics/vem_watchdog.hpp"
+
+namespace cdli::haptics {
+
+struct FootCycleConfig {
+  GeometryConfig geometry{};
+  FopConfig fop{};
+  HdrConfig hdr{};
+  HybridGains gains{};
+  PassivityConfig passivity{};
+  VemWatchdogConfig watchdog{};
+  ProxyKind proxy{ProxyKind::kDynamic};
+  bool passivity_on{true};
+};
+
+struct PlatformState {
+  Vec3 p_G{Vec3::Zero()};    // F/T origin
+  Mat3 Q{Mat3::Identity()};  // G_PF -> G_g
+  Vec3 v_G{Vec3::Zero()};
+  Vec3 w_G{Vec3::Zero()};
+  Vec3 a_G{Vec3::Zero()};
+  Vec3 dw_G{Vec3::Zero()};
+  Wrench h_a_PF{Wrench::Zero()};  // F/T reading: the foot's action on the platform
+};
+
+struct FootCycleOutput {
+  Selection selection{};
+  FopResult fop{};
+  HdrResult hdr{};
+  HybridOutput hybrid{};
+  VemDecision vem{};
+  Vec6 pose_err_G{Vec6::Zero()};
+  Wrench h_o_cm_G{Wrench::Zero()};  // what goes to compensation and OTD
+};
+
+// The small displacement [dp; dtheta] (G_PF) that brings every contact to zero penetration in
+// the least-squares, least-norm sense: row i of J is [n_i^T, (q_i x n_i)^T], J delta = b.
+Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen);
+
+class FootHaptics {
+ public:
+  explicit FootHaptics(std::uint8_t foot, FootCycleConfig cfg = {});
+  // new_set: the set the inbox handed over this cycle, or nullptr. twist_d_G: the desired twist
+  // (washout) of the admittance DOFs.
+  const FootCycleOutput& step(double now_s, const ContactSet* new_set, const PlatformState& st, const Vec6& twist_d_G,
+                              double dt_s);
+  [[nodiscard]] const FootCycleOutput& output() const { return out_; }
+  [[nodiscard]] const Contacts& contacts() const { return contacts_; }
+  [[nodiscard]] const VemWatchdog& watchdog() const { return wd_; }
+  VemWatchdog& watchdog() { return wd_; }
+
+ private:
+  std::uint8_t foot_;
+  FootCycleConfig cfg_;
+  ContactGeometry geometry_;
+  Fop fop_;
+  PenetrationProxy proxy_;
+  HybridController hybrid_;
+  Passivity6 passivity_;
+  VemWatchdog wd_;
+  ContactSet set_{};
+  Contacts contacts_{};
+  bool holding_{false};
+  Vec3 hold_p_G_{Vec3::Zero()};
+  Mat3 hold_Q_{Mat3::Identity()};
+  FootCycleOutput out_{};
+};
+
+}  // namespace cdli::haptics

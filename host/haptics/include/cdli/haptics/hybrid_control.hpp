@@ -1,0 +1,79 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// The hybrid admittance / impedance / null-force law (5), per platform, in G_g with moments
+// about the F/T origin:
+//   T_cm^-J h_o = Pi (G_cp (P_d - P) + h_p) + (I - Pi)(G_ch (h_r + h_a) + h_r) + K_h h_a.
+// Sign convention: h_a is the foot's action on the platform (the F/T reading), h_r the virtual
+// object's reaction on the foot, h_o what the cables apply on the platform beyond the weight and
+// inertia compensation. The seed writes h_r - h_a and -K_h h_a with h_a the platform's push on
+// the foot, which is -h_a here: the law is the same. G_cp is a PID on the pose error, G_ch a PI
+// on the wrench error, both with bounded integrators. A class switch (a change of Pi) does not
+// make h_o jump: the incoming controller's integrators take over the last output in the
+// switching directions (bumpless transfer, which also sets the initial conditions against
+// bouncing, seed §3) and Pi itself is blended from the old to the new value over `blend_s`.
+#include "cdli/haptics/types.hpp"
+
+namespace cdli::haptics {
+
+struct HybridGains {
+  // G_cp, admittance: N/m and N·m/rad; N·s/m and N·m·s/rad; 1/s on the P output.
+  Vec6 kp_pos{(Vec6() << 4.0e4, 4.0e4, 4.0e4, 1.5e3, 1.5e3, 1.5e3).finished()};
+  Vec6 kd_pos{(Vec6() << 800.0, 800.0, 800.0, 20.0, 20.0, 20.0).finished()};
+  Vec6 ki_pos{(Vec6() << 4.0e5, 4.0e5, 4.0e5, 1.5e4, 1.5e4, 1.5e4).finished()};
+  Vec6 i_pos_max{(Vec6() << 600.0, 600.0, 1500.0, 150.0, 150.0, 150.0).finished()};  // N, N·m
+  // G_ch, impedance: dimensionless proportional gain, integral gain 1/s.
+  Vec6 kp_wr{(Vec6() << 1.0, 1.0, 1.0, 1.0, 1.0, 1.0).finished()};
+  Vec6 ki_wr{(Vec6() << 20.0, 20.0, 20.0, 20.0, 20.0, 20.0).finished()};
+  Vec6 i_wr_max{(Vec6() << 400.0, 400.0, 800.0, 80.0, 80.0, 80.0).finished()};  // N, N·m
+  double k_h{0.05};                                                             // anti-stick gain
+  double blend_s{0.02};                                                         // class-switch blend
+  Vec6 out_max{(Vec6() << 3000.0, 3000.0, 3000.0, 400.0, 400.0, 400.0).finished()};
+  // The platform's centre of mass in G_PF (REFERENCE-MACHINE: 0.04 m below the F/T origin).
+  // Defined here until the mechanics issue exports the platform model.
+  Vec3 r_cm_PF{0.0, 0.0, -0.04};
+};
+
+struct HybridInput {
+  Mat6 Pi_G{Mat6::Zero()};         // (6), target value
+  Vec6 pose_err_G{Vec6::Zero()};   // P_d - P: [dp; rotation vector]
+  Vec6 twist_err_G{Vec6::Zero()};  // desired twist - measured twist
+  Wrench h_p_G{Wrench::Zero()};
+  Wrench h_r_G{Wrench::Zero()};
+  Wrench h_a_G{Wrench::Zero()};
+  Mat3 Q{Mat3::Identity()};  // G_PF -> G_g
+  double dt_s{1e-3};         // the measured period
+};
+
+struct HybridOutput {
+  Wrench h_o_ft_G{Wrench::Zero()};  // at the F/T origin
+  Wrench h_o_cm_G{Wrench::Zero()};  // carried to the centre of mass (T_cm), what OTD uses
+  Mat6 Pi_eff{Mat6::Zero()};
+  bool blending{false};
+  bool saturated{false};
+};
+
+// T_cm: the same wrench with its moment about the centre of mass instead of the F/T origin.
+Wrench wrench_ft_to_cm(const Wrench& h_ft_G, const Mat3& Q, const Vec3& r_cm_PF);
+
+class HybridController {
+ public:
+  explicit HybridController(HybridGains g = {}) : g_(g) {}
+  HybridOutput step(const HybridInput& in);
+  void reset();
+  [[nodiscard]] const HybridGains& gains() const { return g_; }
+  [[nodiscard]] const Vec6& integral_pos() const { return i_pos_; }
+  [[nodiscard]] const Vec6& integral_wrench() const { return i_wr_; }
+
+ private:
+  HybridGains g_;
+  bool started_{false};
+  Mat6 pi_target_{Mat6::Zero()};
+  Mat6 pi_from_{Mat6::Zero()};
+  Mat6 pi_eff_{Mat6::Zero()};
+  double blend_t_{0.0};
+  Vec6 i_pos_{Vec6::Zero()};
+  Vec6 i_wr_{Vec6::Zero()};
+  Wrench last_u_{Wrench::Zero()};  // last output without the anti-stick term
+};
+
+}  // namespace cdli::haptics

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// Time-domain passivity observer and controller (Hannaford & Ryu 2002), one per DOF. The port
+// is the virtual environment plus controller seen from the platform: f is the force (or moment)
+// the controller commands on the platform along the DOF, v the platform's velocity. The
+// observer integrates the energy the port has absorbed, E = sum(-f v dT); a passive port keeps
+// E >= 0. When E < 0 the controller dissipates exactly the excess:
+//   impedance causality (v in, f out): a variable damper, f' = f - alpha v,
+//     alpha = -E / (dT v^2), capped at alpha_max, with v^2 floored;
+//   admittance causality (f in, v out): a series element, v' = v + beta f_h,
+//     beta = -E / (dT f_h^2), capped at beta_max, with f^2 floored,
+// where f_h is the user's force on the platform (what the admittance consumes).
+#include <array>
+
+#include "cdli/haptics/types.hpp"
+
+namespace cdli::haptics {
+
+struct PassivityConfig {
+  double alpha_max{2000.0};  // N·s/m (or N·m·s/rad): the damping cap
+  double beta_max{0.05};     // m/(N·s): the series cap
+  double v2_floor{1e-6};     // (m/s)^2: below, no damping is injected (noise)
+  double f2_floor{1e-2};     // N^2
+};
+
+class PassivityDof {
+ public:
+  explicit PassivityDof(PassivityConfig cfg = {}) : cfg_(cfg) {}
+  // Impedance causality: returns the corrected force.
+  double impedance(double f, double v, double dt);
+  // Admittance causality: f_h the user's force, v the admittance's velocity command; returns the
+  // corrected velocity command.
+  double admittance(double f_h, double v, double dt);
+  [[nodiscard]] double energy() const { return energy_; }
+  [[nodiscard]] double last_alpha() const { return alpha_; }
+  [[nodiscard]] double last_beta() const { return beta_; }
+  void reset() { energy_ = alpha_ = beta_ = 0.0; }
+
+ private:
+  PassivityConfig cfg_;
+  double energy_{0.0};
+  double alpha_{0.0};
+  double beta_{0.0};
+};
+
+// Six of them for one platform; the causality per DOF follows the control class (admittance
+// DOFs use the series element, the others the damper).
+class Passivity6 {
+ public:
+  explicit Passivity6(PassivityConfig cfg = {});
+  // Impedance DOFs: corrects the commanded wrench h_o against the platform twist.
+  Wrench impedance(const Wrench& h_o, const Vec6& twist, const std::array<bool, 6>& active, double dt);
+  [[nodiscard]] const PassivityDof& dof(int i) const { return d_[static_cast<std::size_t>(i)]; }
+  void reset();
+
+ private:
+  std::array<PassivityDof, 6> d_;
+};
+
+}  // namespace cdli::haptics

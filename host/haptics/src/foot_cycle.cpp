@@ -1,0 +1,100 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cdli/haptics/foot_cycle.hpp"
+
+#include <Eigen/Cholesky>
+
+namespace cdli::haptics {
+
+Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen) {
+  Mat6 JtJ = Mat6::Zero();
+  Vec6 Jtb = Vec6::Zero();
+  for (int i = 0; i < c.count; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    Vec6 row;
+    row.head<3>() = c.points[k].n_PF;
+    row.tail<3>() = c.points[k].q_PF.cross(c.points[k].n_PF);
+    JtJ += row * row.transpose();
+    Jtb += row * pen[k].depth_m;
+  }
+  // The tiny ridge picks the least-norm displacement along the directions the contacts leave free.
+  JtJ += 1e-9 * (JtJ.trace() + 1.0) * Mat6::Identity();
+  return JtJ.ldlt().solve(Jtb);
+}
+
+FootHaptics::FootHaptics(std::uint8_t foot, FootCycleConfig cfg)
+    : foot_(foot),
+      cfg_(cfg),
+      geometry_(cfg.geometry),
+      fop_(cfg.fop),
+      proxy_(cfg.proxy),
+      hybrid_(cfg.gains),
+      passivity_(cfg.passivity),
+      wd_(foot, cfg.watchdog) {}
+
+const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set, const PlatformState& st,
+                                         const Vec6& twist_d_G, double dt_s) {
+  const Vec3 f_a = st.h_a_PF.head<3>();
+  const double load_N = -f_a.z();
+  FootCycleOutput& o = out_;
+  o.vem = wd_.step(now_s, new_set != nullptr, load_N);
+  if (new_set != nullptr && !o.vem.freeze && new_set->foot == foot_) {
+    set_ = *new_set;
+    contacts_ = merge_contacts(set_, cfg_.geometry.merge_distance_m);
+    proxy_.on_set(contacts_, set_.object_id, st.p_G, st.Q);
+  }
+  o.selection = geometry_.select(contacts_, set_.material, st.h_a_PF, st.Q);
+  o.fop = fop_.solve(contacts_, o.selection, set_.material.mu_s, st.h_a_PF);
+  const Penetrations pen = proxy_.update(contacts_, st.p_G, st.Q, st.v_G, st.w_G, st.a_G, st.dw_G);
+  o.hdr = render(contacts_, set_.material, o.fop, pen, cfg_.hdr);
+
+  const Mat6 Qo = block_rotation(st.Q);
+  const Vec6 corr_PF = penetration_correction_PF(contacts_, pen);
+  o.pose_err_G = Qo * corr_PF;
+  Mat6 Pi_G = o.selection.Pi_G;
+  if (o.vem.hold_admittance) {
+    // Silent VEM under a loaded foot: hold the normal force and both tilts in admittance at the
+    // pose of the moment the VEM fell silent, whatever the frozen set says.
+    if (!holding_) {
+      holding_ = true;
+      hold_p_G_ = st.p_G;
+      hold_Q_ = st.Q;
+    }
+    Vec6 s;
+    s << 0, 0, 1, 1, 1, 0;
+    const Mat6 Pi_hold = Qo * Mat6(s.asDiagonal()) * Qo.transpose();
+    // Keep what the frozen selection already holds, add the hold directions.
+    Pi_G = Pi_hold + Pi_G - Pi_hold * Pi_G;
+    Pi_G = 0.5 * (Pi_G + Pi_G.transpose());
+    o.pose_err_G.head<3>() = hold_p_G_ - st.p_G;
+    const Eigen::AngleAxisd aa(hold_Q_ * st.Q.transpose());
+    o.pose_err_G.tail<3>() = aa.angle() * aa.axis();
+  } else {
+    holding_ = false;
+  }
+  HybridInput in;
+  in.Pi_G = Pi_G;
+  in.pose_err_G = o.pose_err_G;
+  Vec6 twist;
+  twist << st.v_G, st.w_G;
+  in.twist_err_G = twist_d_G * o.vem.motion_scale - twist;
+  in.h_p_G = Qo * o.hdr.h_p_PF;
+  in.h_r_G = Qo * o.hdr.h_r_PF;
+  in.h_a_G = Qo * st.h_a_PF;
+  in.Q = st.Q;
+  in.dt_s = dt_s;
+  o.hybrid = hybrid_.step(in);
+  Wrench h_ft = o.hybrid.h_o_ft_G;
+  if (contacts_.count == 0) {
+    // No object: the port to the virtual environment is closed; the free-space (null-force)
+    // law may assist the foot, which is not the environment's energy.
+    passivity_.reset();
+  } else if (cfg_.passivity_on) {
+    std::array<bool, 6> active{};
+    for (int j = 0; j < 6; ++j) active[static_cast<std::size_t>(j)] = o.hybrid.Pi_eff(j, j) < 0.5;
+    h_ft = passivity_.impedance(h_ft, twist, active, dt_s);
+  }
+  o.h_o_cm_G = wrench_ft_to_cm(h_ft, st.Q, cfg_.gains.r_cm_PF);
+  return o;
+}
+
+}  // namespace cdli::haptics

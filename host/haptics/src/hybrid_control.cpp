@@ -1,0 +1,82 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cdli/haptics/hybrid_control.hpp"
+
+#include <algorithm>
+
+namespace cdli::haptics {
+
+Wrench wrench_ft_to_cm(const Wrench& h_ft_G, const Mat3& Q, const Vec3& r_cm_PF) {
+  Wrench h = h_ft_G;
+  h.tail<3>() -= (Q * r_cm_PF).cross(h_ft_G.head<3>());
+  return h;
+}
+
+void HybridController::reset() {
+  started_ = false;
+  pi_target_.setZero();
+  pi_from_.setZero();
+  pi_eff_.setZero();
+  blend_t_ = 0.0;
+  i_pos_.setZero();
+  i_wr_.setZero();
+  last_u_.setZero();
+}
+
+HybridOutput HybridController::step(const HybridInput& in) {
+  const Mat6 I6 = Mat6::Identity();
+  const double dt = in.dt_s > 0.0 ? in.dt_s : 1e-3;
+  auto adm = [&](const Mat6& Pi) {
+    const Vec6 e = Pi * in.pose_err_G;
+    const Vec6 de = Pi * in.twist_err_G;
+    return Vec6(g_.kp_pos.cwiseProduct(e) + g_.kd_pos.cwiseProduct(de) + i_pos_ + in.h_p_G);
+  };
+  auto imp = [&](const Mat6& Pi) {
+    const Vec6 e = (I6 - Pi) * (in.h_r_G + in.h_a_G);
+    return Vec6(in.h_r_G + g_.kp_wr.cwiseProduct(e) + i_wr_);
+  };
+  if (!started_) {
+    started_ = true;
+    pi_target_ = pi_from_ = pi_eff_ = in.Pi_G;
+    blend_t_ = g_.blend_s;
+  }
+  if ((in.Pi_G - pi_target_).cwiseAbs().maxCoeff() > 1e-9) {
+    // Bumpless transfer: the controller that takes over a direction starts from the output
+    // that direction had, within its integrator bound.
+    const Mat6 into_adm = in.Pi_G * (I6 - pi_eff_);
+    const Mat6 into_imp = (I6 - in.Pi_G) * pi_eff_;
+    i_pos_ += into_adm * (last_u_ - adm(in.Pi_G));
+    i_wr_ += into_imp * (last_u_ - imp(in.Pi_G));
+    i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
+    i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
+    pi_from_ = pi_eff_;
+    pi_target_ = in.Pi_G;
+    blend_t_ = 0.0;
+  }
+  HybridOutput out;
+  if (blend_t_ < g_.blend_s) {
+    blend_t_ += dt;
+    const double s = std::min(1.0, blend_t_ / g_.blend_s);
+    pi_eff_ = pi_from_ + s * (pi_target_ - pi_from_);
+    out.blending = s < 1.0;
+  } else {
+    pi_eff_ = pi_target_;
+  }
+  const Mat6& Pi = pi_eff_;
+  // Integrators, bounded, integrating only their own directions.
+  i_pos_ += dt * g_.ki_pos.cwiseProduct(Pi * in.pose_err_G);
+  i_wr_ += dt * g_.ki_wr.cwiseProduct((I6 - Pi) * (in.h_r_G + in.h_a_G));
+  i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
+  i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
+
+  const Vec6 u = Pi * adm(Pi) + (I6 - Pi) * imp(Pi);
+  last_u_ = u;
+  Vec6 h = u + g_.k_h * in.h_a_G;
+  const Vec6 clamped = h.cwiseMax(-g_.out_max).cwiseMin(g_.out_max);
+  out.saturated = (clamped - h).cwiseAbs().maxCoeff() > 0.0;
+  out.h_o_ft_G = clamped;
+  out.h_o_cm_G = wrench_ft_to_cm(clamped, in.Q, g_.r_cm_PF);
+  out.Pi_eff = Pi;
+  return out;
+}
+
+}  // namespace cdli::haptics
