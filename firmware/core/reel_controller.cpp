@@ -51,6 +51,7 @@ void ReelController::apply_params() {
   safety_.configure(params_.safety, static_cast<float>(hal_.facts.control_period_us) * 1.0e-6F);
   const float timeout_us = params_.setpoint_timeout_s * 1.0e6F;
   setpoint_wd_.set_timeout_us((timeout_us >= 1000.0F) ? static_cast<std::uint32_t>(timeout_us) : 1000U);
+  scheduled_length_m_ = 0.0F;  // new parameters: the schedule re-derives the gains
 }
 
 void ReelController::init() {
@@ -475,6 +476,9 @@ void ReelController::on_command(const can::Frame& f, std::uint32_t now_us) {
         length_.reset(hal_.encoder.counter_bits());
         velocity_.reset(params_.signal.length_offset_m);
         homed_ = true;
+        snap_.length_m = params_.signal.length_offset_m;
+        scheduled_length_m_ = 0.0F;  // derive the gains for this length at the next housekeeping
+        schedule_gains();
       } else {
         ++can_stats_.commands_refused;
       }
@@ -571,7 +575,23 @@ void ReelController::on_param_request(const can::Frame& f) {
   send(resp, id_.node);
 }
 
+void ReelController::schedule_gains() {
+  if (!homed_ || (params_.gain_schedule < 0.5F)) {
+    return;
+  }
+  const float length_m = snap_.length_m;
+  const float delta_m = length_m - scheduled_length_m_;
+  // Re-derive only on a real change (5 cm): the gains then move in small steps with the platform.
+  if ((delta_m < 0.05F) && (delta_m > -0.05F)) {
+    return;
+  }
+  const ControlParams g = default_control_params(1.0e6F / static_cast<float>(hal_.facts.control_period_us), length_m);
+  control_.set_gains(g.kp_A_per_N, g.ki_A_per_Ns, g.kd_As_per_N);
+  scheduled_length_m_ = length_m;
+}
+
 void ReelController::task_housekeeping() {
+  schedule_gains();
   if (!save_requested_) {
     return;
   }

@@ -142,7 +142,9 @@ class ReelController {
   std::uint8_t setpoint_seq_{0U};
   bool setpoint_fresh_{false};
 
-  bool homed_{false};  // the length offset was set at a known pose since boot
+  bool homed_{false};               // the length offset was set at a known pose since boot
+  float scheduled_length_m_{0.0F};  // the cable length the current gains were derived for
+  void schedule_gains();
   std::uint32_t last_tick_us_{0U};
   bool ticked_{false};
   std::uint32_t safe_since_us_{0U};

@@ -31,10 +31,14 @@ struct ReelParams {
   // The safe action ramps the tension down to tau_min at this rate: a step would overshoot
   // into a slack cable (the loop's step response overshoots by a third at 1 kHz).
   float safe_ramp_N_per_s{2000.0F};
+  // 1: once homed, the feedback gains follow the cable length (its stiffness EA/L sets the
+  // resonance the design rests on: fixed 1.5 m gains let a 3 m cable slack and snap at 1 kHz);
+  // 0: the stored control.kp/ki/kd are used as they are.
+  float gain_schedule{1.0F};
 };
 
 // Bump when ReelParams' layout changes: a stored block of another version is not loaded.
-inline constexpr std::uint16_t kReelParamsVersion = 2U;
+inline constexpr std::uint16_t kReelParamsVersion = 3U;
 
 struct ParamDesc {
   std::uint16_t id;
@@ -70,6 +74,7 @@ inline constexpr ParamDesc kParamTable[] = {
     {33U, "safe.hold_current", "A", 0.0F, 16.0F, [](ReelParams& p) -> float& { return p.safe_hold_current_A; }},
     {34U, "safe.hold_time", "s", 0.0F, 30.0F, [](ReelParams& p) -> float& { return p.safe_hold_time_s; }},
     {35U, "safe.ramp", "N/s", 100.0F, 100000.0F, [](ReelParams& p) -> float& { return p.safe_ramp_N_per_s; }},
+    {36U, "control.gain_schedule", "", 0.0F, 1.0F, [](ReelParams& p) -> float& { return p.gain_schedule; }},
 };
 // clang-format on
 inline constexpr std::size_t kParamCount = sizeof(kParamTable) / sizeof(kParamTable[0]);

@@ -48,13 +48,14 @@ constexpr float kCurrentLoopDelay_s = 1.0F / (kTwoPi * 2000.0F);
 constexpr float kIntegralRatio = 8.0F;
 }  // namespace
 
-ControlParams default_control_params(float loop_rate_Hz) {
+ControlParams default_control_params(float loop_rate_Hz, float cable_length_m) {
   ControlParams p{};
   const float rate_Hz = (std::isfinite(loop_rate_Hz) && (loop_rate_Hz > 100.0F)) ? loop_rate_Hz : 5000.0F;
   const float r = p.drum_radius_m;
   const float mass_kg = p.reel_inertia_kgm2 / (r * r);
   const float n_per_A = p.gear_ratio * p.gear_efficiency * p.torque_constant_NmPerA / r;
-  const float wn2 = (kDesignEA_N / kDesignLength_m) / mass_kg;
+  const float length_m = (std::isfinite(cable_length_m) && (cable_length_m > 0.1F)) ? cable_length_m : kDesignLength_m;
+  const float wn2 = (kDesignEA_N / length_m) / mass_kg;
   const float delay_s = 1.5F / rate_Hz + kCurrentLoopDelay_s;
   float wc = kTwoPi * kDesignBandwidth_Hz;
   if (wc > kDelayPhaseBudget_rad / delay_s) {
@@ -90,6 +91,15 @@ void TensionController::set_params(const ControlParams& params) {
                finite_nonneg(p_.slack_takeup_speed_mps) && finite_nonneg(p_.slack_damping_Nspm) &&
                finite_nonneg(p_.slack_force_limit_N) && std::isfinite(p_.max_dt_s) && (p_.max_dt_s > 0.0F);
   reset();
+}
+
+void TensionController::set_gains(float kp_A_per_N, float ki_A_per_Ns, float kd_As_per_N) {
+  if (!finite_nonneg(kp_A_per_N) || !finite_nonneg(ki_A_per_Ns) || !finite_nonneg(kd_As_per_N)) {
+    return;  // keep the gains in force: a bad schedule must not disable the loop
+  }
+  p_.kp_A_per_N = kp_A_per_N;
+  p_.ki_A_per_Ns = ki_A_per_Ns;
+  p_.kd_As_per_N = kd_As_per_N;
 }
 
 void TensionController::reset() {

@@ -56,7 +56,9 @@ struct ControlParams {
 
 // Gains derived from the plant physics for a loop rate (tension_control.cpp); the member
 // defaults above are this at 5 kHz.
-[[nodiscard]] ControlParams default_control_params(float loop_rate_Hz = 5000.0F);
+// The gains for a loop rate and a cable length (the cable's stiffness EA/L sets the reel-cable
+// resonance the design is built around; 1.5 m is the design cable).
+[[nodiscard]] ControlParams default_control_params(float loop_rate_Hz = 5000.0F, float cable_length_m = 1.5F);
 
 class TensionController {
  public:
@@ -73,6 +75,8 @@ class TensionController {
   // Clears the integrator and the derivative history (on arming).
   void reset();
   void set_params(const ControlParams& params);
+  // New feedback gains without disturbing the loop's state (gain scheduling while running).
+  void set_gains(float kp_A_per_N, float ki_A_per_Ns, float kd_As_per_N);
   [[nodiscard]] const ControlParams& params() const { return p_; }
   [[nodiscard]] std::uint8_t status() const { return status_; }
   [[nodiscard]] float integrator_A() const { return integ_A_; }

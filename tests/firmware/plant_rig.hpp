@@ -79,7 +79,7 @@ struct PlantRig {
     if (far_amp_m > 0.0) {
       // The platform moves the attachment point: the cable length follows it.
       const double w = 6.283185307179586 * far_hz;
-      const double t = static_cast<double>(elapsed_us) * 1e-6;
+      const double t = static_cast<double>(elapsed_us - sway_start_us) * 1e-6;
       plant.set_far_end(cable_m + far_amp_m * std::sin(w * t), far_amp_m * w * std::cos(w * t));
     }
     reel.poll();
@@ -140,7 +140,7 @@ struct PlantRig {
     setpoint_N = 30.0F;
     mode = protocol::SetpointMode::kHoldMinimum;
     run_s(0.3);
-    command(protocol::Command::kSetLengthOffset, 1500000);
+    command(protocol::Command::kSetLengthOffset, static_cast<std::int32_t>(cable_m * 1e6));
     run_s(0.01);
     setpoint_N = t_N;
     mode = protocol::SetpointMode::kTrack;
@@ -169,6 +169,13 @@ struct PlantRig {
   double cable_m{1.5};
   double far_amp_m{0.0};
   double far_hz{1.0};
+  std::uint32_t sway_start_us{0U};
+  // The attachment point starts to sway from where it is (sin from phase zero: no jump).
+  void start_sway(double amp_m, double hz) {
+    sway_start_us = elapsed_us;
+    far_amp_m = amp_m;
+    far_hz = hz;
+  }
 };
 
 }  // namespace cdli::fwtest

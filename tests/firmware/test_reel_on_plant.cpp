@@ -53,6 +53,26 @@ FWTEST(ReelOnPlant, TracksA600NSetpointThroughTheWholeStackAt5kHz) {
   FW_EXPECT_EQ(r.reel.faults(), 0U);
 }
 
+FWTEST(ReelOnPlant, ALong3mCableAt1kHzTracksWithGainsScheduledOnItsLength) {
+  // The Linux board's rate on a long cable, the far end swaying: the firmware re-derives its gains
+  // from the homed length (fixed 1.5 m gains let this cable slack and snap).
+  PlantRig r(1000U, 3.0);
+  r.arm_home_track(300.0F);
+  r.run_s(0.3);
+  r.start_sway(0.05, 2.0);  // the platform starts to sway once the cable is under control
+  r.run_s(0.3);
+  double worst_N = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    r.tick();
+    const double e = r.plant.tension_N() - 300.0;
+    worst_N = (e > worst_N) ? e : ((-e > worst_N) ? -e : worst_N);
+  }
+  FW_NOTE("long_cable_1kHz_worst_error_N", worst_N);
+  FW_EXPECT_EQ(static_cast<int>(r.reel.state()), kActive);
+  FW_EXPECT_EQ(r.reel.faults(), 0U);
+  FW_EXPECT_LE(worst_N, 60.0);
+}
+
 FWTEST(ReelOnPlant, CutCableIsDetectedWithin5msAndTheCurrentGoesToTheSafeState) {
   double detect_mcu_s = 0.0;
   double safe_mcu_s = 0.0;
@@ -125,8 +145,7 @@ FWTEST(ReelOnPlant, RandomSetpointsAndGainsNeverExceedTheCurrentOrLengthLimits) 
     if (r.reel.params().control.max_current_A != max_A) ++current_violations;  // the set must have landed
     r.arm_home_track(static_cast<float>(uniform(0.0, 3000.0)));
     // The platform sways the attachment point by up to +-0.35 m: the length may leave the range.
-    r.far_amp_m = uniform(0.0, 0.35);
-    r.far_hz = uniform(0.5, 3.0);
+    r.start_sway(uniform(0.0, 0.35), uniform(0.5, 3.0));
     std::uint32_t out_ticks = 0U;
     std::uint32_t outside_seen = 0U;
     for (int seg = 0; seg < 20; ++seg) {
@@ -144,9 +163,11 @@ FWTEST(ReelOnPlant, RandomSetpointsAndGainsNeverExceedTheCurrentOrLengthLimits) 
         } else {
           out_ticks = 0U;
         }
-        // Outside the range for longer than the 1 ms debounce without a latched fault and a
-        // de-energised motor is a violation.
-        if ((out_ticks > 2U) && ((r.reel.faults() & protocol::kFaultLengthRange) == 0U || r.io.enabled())) {
+        // Outside the range for longer than the 1 ms debounce: the length fault must be latched and
+        // the reel must have left tracking (at most the safe action's limited holding current).
+        const double hold_A = static_cast<double>(r.reel.params().safe_hold_current_A) + 1e-6;
+        if ((out_ticks > 2U) && (((r.reel.faults() & protocol::kFaultLengthRange) == 0U) ||
+                                 (static_cast<int>(r.reel.state()) == kActive) || (a > hold_A) || (-a > hold_A))) {
           ++length_violations;
         }
       }

@@ -91,7 +91,7 @@ StepFigures step_response(double rate_Hz, double length_m, float* trace) {
   cfg.duration_s = kStepAt_s + 0.2;
   cfg.setpoint = &step_setpoint;
   cfg.far_end = &sway;
-  cfg.control = cdli::fw::default_control_params(static_cast<float>(rate_Hz));
+  cfg.control = cdli::fw::default_control_params(static_cast<float>(rate_Hz), static_cast<float>(length_m));
   cfg.trace_N = trace;
   cfg.trace_len = kTraceLen;
   const LoopResult r = run_loop(cfg);
@@ -115,7 +115,7 @@ StepFigures step_response(double rate_Hz, double length_m, float* trace) {
   return StepFigures{rise, peak - 300.0, r.max_abs_current_A};
 }
 
-LoopResult gait(double rate_Hz, double length_m) {
+LoopResult gait(double rate_Hz, double length_m) {  // gains scheduled on the length
   LoopConfig cfg{};
   cfg.control_rate_Hz = rate_Hz;
   cfg.cable_length_m = length_m;
@@ -124,7 +124,7 @@ LoopResult gait(double rate_Hz, double length_m) {
   cfg.record_from_s = 1.0;  // four cycles after the first
   cfg.setpoint = &gait_setpoint;
   cfg.far_end = &foot;
-  cfg.control = cdli::fw::default_control_params(static_cast<float>(rate_Hz));
+  cfg.control = cdli::fw::default_control_params(static_cast<float>(rate_Hz), static_cast<float>(length_m));
   cfg.seed = 3U;
   return run_loop(cfg);
 }
@@ -142,8 +142,10 @@ FWTEST(TensionTracking, StepRiseTime5kHz) {
   FW_EXPECT_LE(f.max_current_A, 16.0);
 }
 
-// The same at the Linux board's 1 kHz, and across cable lengths: reported, not all within target.
-FWTEST(TensionTracking, StepRiseTimeReport) {
+// The same at the Linux board's 1 kHz and across cable lengths, with the gains scheduled on the
+// cable length as the firmware does once homed (without it a 3 m cable at 1 kHz falls into a
+// slack-and-snap cycle with 3.2 kN peaks).
+FWTEST(TensionTracking, StepAcrossRatesAndLengthsWithScheduledGains) {
   static float trace[kTraceLen];
   const StepFigures a = step_response(1000.0, 1.5, trace);
   FW_NOTE("step_1kHz_L1.5_rise_ms", a.rise_s * 1e3);
@@ -165,6 +167,11 @@ FWTEST(TensionTracking, StepRiseTimeReport) {
   FW_EXPECT_LE(s3.max_current_A, 16.0);
   FW_EXPECT_LE(a05.max_current_A, 16.0);
   FW_EXPECT_LE(a3.max_current_A, 16.0);
+  const StepFigures all[] = {a, s05, s3, a05, a3};
+  for (const StepFigures& f : all) {
+    FW_EXPECT_LE(f.rise_s, 5.5e-3);
+    FW_EXPECT_LE(f.overshoot_N, 100.0);
+  }
 }
 
 FWTEST(TensionTracking, GaitProfile5kHz) {
@@ -173,6 +180,15 @@ FWTEST(TensionTracking, GaitProfile5kHz) {
   FW_NOTE("gait_5kHz_L1.5_max_error_N", r.max_error_N);
   FW_NOTE("gait_5kHz_L1.5_rms_error_vs_continuous_N", r.rms_error_profile_N);
   FW_NOTE("gait_5kHz_L1.5_max_current_A", r.max_abs_current_A);
+  FW_EXPECT(r.all_finite);
+  FW_EXPECT_LE(r.rms_error_N, 39.0);
+  FW_EXPECT_LE(r.max_abs_current_A, 16.0);
+}
+
+FWTEST(TensionTracking, GaitProfile1kHzOnA3mCable) {
+  const LoopResult r = gait(1000.0, 3.0);
+  FW_NOTE("gait_1kHz_L3.0_rms_error_N", r.rms_error_N);
+  FW_NOTE("gait_1kHz_L3.0_max_error_N", r.max_error_N);
   FW_EXPECT(r.all_finite);
   FW_EXPECT_LE(r.rms_error_N, 39.0);
   FW_EXPECT_LE(r.max_abs_current_A, 16.0);
