@@ -121,7 +121,7 @@ class MemPort final : public CanPort {
       const Frame& queued = ring_[head_];
       head_ = (head_ + 1U) % kRingCapacity;
       --count_;
-      if (!filters_accept(filters_, n_filters_, queued.id)) {
+      if (!filters_.accepts(queued.id)) {
         ++counters_.rx_filtered;
         continue;
       }
@@ -133,18 +133,7 @@ class MemPort final : public CanPort {
   }
 
   [[nodiscard]] PortStatus set_filters(const Filter* filters, std::size_t n) override {
-    if (n > kMaxFilters) {
-      return PortStatus::kTooManyFilters;
-    }
-    if ((n > 0U) && (filters == nullptr)) {
-      // The interface has no "invalid argument" status; this is the closest refusal.
-      return PortStatus::kInvalidFrame;
-    }
-    for (std::size_t i = 0U; i < n; ++i) {
-      filters_[i] = filters[i];
-    }
-    n_filters_ = n;
-    return PortStatus::kOk;
+    return filters_.assign(filters, n);
   }
 
   [[nodiscard]] BusState bus_state() const override { return BusState::kErrorActive; }
@@ -154,7 +143,7 @@ class MemPort final : public CanPort {
  private:
   // Filters run at delivery, as the kernel's do, so a filtered frame never takes ring space.
   void deliver(const Frame& frame) {
-    if (!filters_accept(filters_, n_filters_, frame.id)) {
+    if (!filters_.accepts(frame.id)) {
       ++counters_.rx_filtered;
       return;
     }
@@ -171,8 +160,7 @@ class MemPort final : public CanPort {
   std::unique_ptr<Frame[]> ring_;
   std::size_t head_{0U};
   std::size_t count_{0U};
-  Filter filters_[kMaxFilters]{};
-  std::size_t n_filters_{0U};
+  FilterSet filters_{};
   PortCounters counters_{};
 };
 

@@ -442,7 +442,7 @@ class SocketCanPort final : public CanPort {
         continue;
       }
       const std::uint32_t id = cfd.can_id & CAN_SFF_MASK;
-      if (!filters_accept(filters_, filter_count_, id)) {
+      if (!filters_.accepts(id)) {
         // Queued before the last set_filters(): the kernel filtered with the old set.
         ++counters_.rx_filtered;
         continue;
@@ -472,12 +472,9 @@ class SocketCanPort final : public CanPort {
   }
 
   [[nodiscard]] PortStatus set_filters(const Filter* filters, std::size_t n) override {
-    if (n > kMaxFilters) {
-      return PortStatus::kTooManyFilters;
-    }
-    if ((n > 0U) && (filters == nullptr)) {
-      // No better-fitting status exists in PortStatus for a bad argument.
-      return PortStatus::kInvalidFrame;
+    const PortStatus ok = FilterSet::check(filters, n);
+    if (ok != PortStatus::kOk) {
+      return ok;
     }
     can_filter kernel[kMaxFilters]{};
     std::size_t k = 0U;
@@ -508,11 +505,7 @@ class SocketCanPort final : public CanPort {
       return PortStatus::kIoError;
     }
     // Kept to drop frames already queued under the previous filter set (see receive()).
-    for (std::size_t i = 0U; i < n; ++i) {
-      filters_[i] = filters[i];
-    }
-    filter_count_ = n;
-    return PortStatus::kOk;
+    return filters_.assign(filters, n);
   }
 
   [[nodiscard]] BusState bus_state() const override { return state_; }
@@ -661,8 +654,7 @@ class SocketCanPort final : public CanPort {
   std::string name_;
   BusState state_;
   PortCounters counters_{};
-  Filter filters_[kMaxFilters]{};
-  std::size_t filter_count_{0U};
+  FilterSet filters_{};
   std::uint32_t last_data_drops_{0U};
   std::uint32_t last_error_drops_{0U};
   bool resync_wanted_{false};

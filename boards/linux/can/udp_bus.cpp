@@ -239,7 +239,7 @@ class UdpPort final : public CanPort {
         ++counters_.rx_invalid;
         continue;
       }
-      if (!filters_accept(filters_, n_filters_, f.id)) {
+      if (!filters_.accepts(f.id)) {
         ++counters_.rx_filtered;
         continue;
       }
@@ -251,18 +251,7 @@ class UdpPort final : public CanPort {
   }
 
   [[nodiscard]] PortStatus set_filters(const Filter* filters, std::size_t n) override {
-    if (n > kMaxFilters) {
-      return PortStatus::kTooManyFilters;
-    }
-    if ((n > 0U) && (filters == nullptr)) {
-      // The interface has no "invalid argument" status; this is the closest refusal.
-      return PortStatus::kInvalidFrame;
-    }
-    for (std::size_t i = 0U; i < n; ++i) {
-      filters_[i] = filters[i];
-    }
-    n_filters_ = n;
-    return PortStatus::kOk;
+    return filters_.assign(filters, n);
   }
 
   // No arbitration or error confinement over UDP: the bus is always error-active.
@@ -295,8 +284,7 @@ class UdpPort final : public CanPort {
   sockaddr_in self_;  // the send socket's local address: source of our own datagrams
   int rcvbuf_bytes_;  // SO_RCVBUF as granted (read back), see detail::udp_rcvbuf_bytes()
   std::string name_;
-  Filter filters_[kMaxFilters]{};
-  std::size_t n_filters_{0U};
+  FilterSet filters_{};
   std::uint32_t last_drops_{0U};
   PortCounters counters_{};
 };

@@ -73,6 +73,39 @@ inline constexpr std::size_t kMaxFilters = 16U;
   return false;
 }
 
+// A port's software copy of its filters, with the argument checks every backend shares.
+class FilterSet {
+ public:
+  // kOk when `filters`/`n` is an acceptable set; the refusals of CanPort::set_filters otherwise.
+  [[nodiscard]] static PortStatus check(const Filter* filters, std::size_t n) {
+    if (n > kMaxFilters) {
+      return PortStatus::kTooManyFilters;
+    }
+    if ((n > 0U) && (filters == nullptr)) {
+      return PortStatus::kInvalidFrame;  // the closest refusal: the interface has no bad-argument status
+    }
+    return PortStatus::kOk;
+  }
+  // Replaces the set; on refusal the previous set stays in force.
+  [[nodiscard]] PortStatus assign(const Filter* filters, std::size_t n) {
+    const PortStatus st = check(filters, n);
+    if (st != PortStatus::kOk) {
+      return st;
+    }
+    for (std::size_t i = 0U; i < n; ++i) {
+      f_[i] = filters[i];
+    }
+    n_ = n;
+    return PortStatus::kOk;
+  }
+  [[nodiscard]] bool accepts(std::uint32_t id) const { return filters_accept(f_, n_, id); }
+  [[nodiscard]] std::size_t size() const { return n_; }
+
+ private:
+  Filter f_[kMaxFilters]{};
+  std::size_t n_{0U};
+};
+
 struct PortCounters {
   std::uint64_t tx_frames{0U};
   std::uint64_t rx_frames{0U};
