@@ -20,3 +20,8 @@ add_executable(cdli-reel-demo tools/reel_demo.cpp)
 target_link_libraries(cdli-reel-demo PRIVATE cdli_common cdli_canport cdli_plot)
 cdli_host(cdli-reel-demo)
 add_subdirectory(haptics)
+add_executable(cdli-gait-replay tools/cdli_gait_replay.cpp)
+target_link_libraries(cdli-gait-replay PRIVATE cdli_haptics cdli_plot)
+target_compile_definitions(cdli-gait-replay PRIVATE
+  CDLI_GAIT_FILE="${CMAKE_SOURCE_DIR}/../shared/data/gait/opensim_subject01_walk_grf.mot")
+cdli_host(cdli-gait-replay)

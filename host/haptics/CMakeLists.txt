@@ -18,6 +18,7 @@ add_library(cdli_haptics STATIC
   src/foot_cycle.cpp
   src/contact_dds.cpp
   src/gait.cpp
+  src/gait_replay.cpp
 )
 target_include_directories(cdli_haptics PUBLIC include)
 target_link_libraries(cdli_haptics PUBLIC Eigen3::Eigen cdli_contact_idl CycloneDDS::ddsc)

@@ -192,21 +192,26 @@ std::optional<Gait> convert(const MotTable& table, const FootColumns& cols, cons
       }
     }
   }
-  // Per stance: belt speed, the foot-fixed origin.
-  for (std::size_t k = 0; k < g.stances.size(); ++k) {
-    Stance& st = g.stances[k];
+  // Per stance: belt speed, the foot-fixed origin. The belt is estimated on the complete
+  // stances only (a stance cut by the file's start or end has no push-off to read it from) and
+  // their mean serves every stance.
+  auto good_of = [&](std::size_t k) {
     std::vector<std::size_t> good;
     for (std::size_t i = 0; i < n; ++i) {
       if (stance_of[i] == static_cast<int>(k) && vec(iF, i).dot(up_file) > cfg.cop_min_force_N) good.push_back(i);
     }
-    if (good.size() < 3) {
-      st.origin_file_t0 = good.empty() ? Vec3::Zero() : vec(iP, good.front());
-      continue;
-    }
-    double v = 0.0;
-    if (cfg.belt_speed_m_s) {
-      v = *cfg.belt_speed_m_s;
-    } else {
+    return good;
+  };
+  double belt = 0.0;
+  if (cfg.belt_speed_m_s) {
+    belt = *cfg.belt_speed_m_s;
+  } else {
+    double sum = 0.0;
+    int count = 0;
+    for (std::size_t k = 0; k < g.stances.size(); ++k) {
+      const Stance& st = g.stances[k];
+      if (st.t0_s <= T.front() || st.t1_s >= T.back()) continue;
+      const auto good = good_of(k);
       // Least-squares slope of the CoP along the walking axis over the window at the end.
       const double tw = st.t1_s - cfg.belt_window * (st.t1_s - st.t0_s);
       double sx = 0, sy = 0, sxx = 0, sxy = 0, m = 0;
@@ -221,8 +226,21 @@ std::optional<Gait> convert(const MotTable& table, const FootColumns& cols, cons
         m += 1;
       }
       const double den = m * sxx - sx * sx;
-      v = (m >= 3 && den > 0.0) ? -(m * sxy - sx * sy) / den : 0.0;
+      if (m >= 3 && den > 0.0) {
+        sum += -(m * sxy - sx * sy) / den;
+        ++count;
+      }
     }
+    belt = count > 0 ? sum / count : 0.0;
+  }
+  for (std::size_t k = 0; k < g.stances.size(); ++k) {
+    Stance& st = g.stances[k];
+    const auto good = good_of(k);
+    if (good.size() < 3) {
+      st.origin_file_t0 = good.empty() ? Vec3::Zero() : vec(iP, good.front());
+      continue;
+    }
+    const double v = belt;
     st.belt_speed_m_s = v;
     double cmin = 1e9, cmax = -1e9;
     Vec3 mean = Vec3::Zero();

@@ -1,0 +1,202 @@
+// SPDX-License-Identifier: Apache-2.0
+// Contact geometry (§4.1-4.3), the push-direction rule, and HDR (15)-(19) against cases
+// computed by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "cdli/haptics/hdr.hpp"
+#include "common.hpp"
+
+using namespace cdli::haptics;
+using namespace cdli::haptics::testing;
+
+namespace {
+Wrench press(double fz) {
+  Wrench h = Wrench::Zero();
+  h(2) = -fz;
+  return h;
+}
+}  // namespace
+
+TEST(Geometry, MergeWithin10mm) {
+  ContactSet s = sole_set(rigid_floor(), 0.0, 2);
+  s.points[1].q_PF = s.points[0].q_PF + Vec3(0.006, 0.0, 0.0);
+  s.points[1].penetration_m = 0.004;
+  const Contacts c = merge_contacts(s, 0.010);
+  ASSERT_EQ(c.count, 1);
+  EXPECT_NEAR(c.points[0].q_PF.x(), 0.133, 1e-12);
+  EXPECT_NEAR(c.points[0].penetration_m, 0.004, 1e-12);
+  s.points[1].q_PF = s.points[0].q_PF + Vec3(0.011, 0.0, 0.0);
+  EXPECT_EQ(merge_contacts(s, 0.010).count, 2);
+}
+
+TEST(Geometry, SingleContactSelectsTheNormalOnly) {
+  ContactSet s = sole_set(rigid_floor(), 0.0, 1);
+  s.points[0].n_PF = Vec3(0.0, 0.6, 0.8);
+  s.points[0].t_PF = Vec3::UnitX();
+  ContactGeometry g;
+  const Selection sel =
+      g.select(to_contacts(s), rigid_floor(), Wrench((Wrench() << 0, -60, -80, 0, 0, 0).finished()), Mat3::Identity());
+  EXPECT_EQ(sel.contact_case, 1);
+  Mat6 expect = Mat6::Zero();
+  expect.topLeftCorner<3, 3>() = s.points[0].n_PF * s.points[0].n_PF.transpose();
+  EXPECT_LT((sel.Pi_PF - expect).norm(), 1e-12);
+}
+
+TEST(Geometry, TwoContactsFreeTheRotationAboutTheLine) {
+  ContactSet s = sole_set(rigid_floor(), 0.0, 2);
+  s.points[0].q_PF = Vec3(0.10, 0.02, 0.0);
+  s.points[1].q_PF = Vec3(-0.10, -0.05, 0.0);
+  ContactGeometry g;
+  const Selection sel = g.select(to_contacts(s), rigid_floor(), press(300), Mat3::Identity());
+  EXPECT_EQ(sel.contact_case, 2);
+  const Vec3 line = (s.points[1].q_PF - s.points[0].q_PF).normalized();
+  // (12)-(14): x_c along the line, z_c = z_PF.
+  EXPECT_NEAR(std::abs(sel.Qc.col(0).dot(line)), 1.0, 1e-12);
+  EXPECT_NEAR(sel.Qc.col(2).dot(Vec3::UnitZ()), 1.0, 1e-12);
+  Vec6 rot_line;
+  rot_line << 0, 0, 0, line;
+  // The rotation about the line is neither admittance nor FOP-constrained: null force.
+  EXPECT_LT((sel.Pi_PF * rot_line).norm(), 1e-12);
+  EXPECT_LT((sel.Pio_PF * rot_line).norm(), 1e-12);
+  EXPECT_EQ(sel.classes[3], ControlClass::kNullForce);
+  // z_c and the rotation about y_c in admittance; x_c, y_c, rz_c in impedance.
+  EXPECT_EQ(sel.classes[2], ControlClass::kAdmittance);
+  EXPECT_EQ(sel.classes[4], ControlClass::kAdmittance);
+  EXPECT_EQ(sel.classes[0], ControlClass::kImpedance);
+  EXPECT_EQ(sel.classes[1], ControlClass::kImpedance);
+  EXPECT_EQ(sel.classes[5], ControlClass::kImpedance);
+}
+
+TEST(Geometry, ThreeOrMoreContactsLeaveOnlyTheShearToImpedance) {
+  ContactGeometry g;
+  const Mat3 Q = Eigen::AngleAxisd(0.2, Vec3::UnitZ()).toRotationMatrix();
+  const Selection sel = g.select(to_contacts(sole_set(rigid_floor())), rigid_floor(), press(700), Q);
+  EXPECT_EQ(sel.contact_case, 3);
+  EXPECT_LT((sel.Qc - Mat3::Identity()).norm(), 1e-12);
+  Vec6 sc;
+  sc << 0, 0, 1, 1, 1, 1;
+  EXPECT_LT((sel.Pi_PF - Mat6(sc.asDiagonal())).norm(), 1e-12);
+  EXPECT_LT((sel.Pio_PF - Mat6::Identity()).norm(), 1e-12);
+  // (6): Pi = Qo Pi_PF Qo^T with the platform's orientation.
+  const Mat6 Qo = block_rotation(Q);
+  EXPECT_LT((sel.Pi_G - Qo * sel.Pi_PF * Qo.transpose()).norm(), 1e-12);
+}
+
+TEST(Geometry, PushRuleWithHysteresisAndSoftObjects) {
+  ContactGeometry g;
+  const Contacts c = to_contacts(sole_set(rigid_floor()));
+  EXPECT_FALSE(g.select(c, rigid_floor(), press(5), Mat3::Identity()).pushing);  // below enter
+  EXPECT_TRUE(g.select(c, rigid_floor(), press(20), Mat3::Identity()).pushing);
+  EXPECT_TRUE(g.select(c, rigid_floor(), press(6), Mat3::Identity()).pushing);     // above exit
+  const Selection off = g.select(c, rigid_floor(), press(-30), Mat3::Identity());  // lifts
+  EXPECT_FALSE(off.pushing);
+  EXPECT_TRUE(off.Pi_G.isZero());
+  EXPECT_EQ(off.classes[2], ControlClass::kNullForce);
+  ContactGeometry g2;
+  const Selection soft = g2.select(c, soft_mat(), press(300), Mat3::Identity());
+  EXPECT_TRUE(soft.Pi_G.isZero());  // impedance along the normal too
+  EXPECT_EQ(soft.classes[2], ControlClass::kImpedance);
+}
+
+TEST(Hdr, HandComputedImpedanceFrictionAndMoments) {
+  Material m = rigid_floor();
+  m.stiffness_N_m = 1.0e4;
+  m.damping_N_s_m = 100.0;
+  m.inertia_kg = 2.0;
+  m.mu_c = 0.5;
+  m.restitution = 1.0;
+  ContactSet s = sole_set(m, 0.0, 2);
+  s.points[0].q_PF = Vec3(0.1, 0.0, 0.0);
+  s.points[1].q_PF = Vec3(-0.1, 0.0, 0.0);
+  const Contacts c = to_contacts(s);
+  FopResult f;
+  f.count = 2;
+  f.gamma_a_PF[0] = Vec3(30.0, 0.0, -100.0);  // |t| 30 < 0.5*100: static friction -30 x
+  f.gamma_a_PF[1] = Vec3(0.0, 80.0, -100.0);  // |t| 80 >= 50: kinetic, 50 against +y
+  Penetrations pen{};
+  pen[0] = {0.002, 0.01, 0.5};  // K b + B b' + A b'' = 20 + 1 + 1 = 22 N
+  pen[1] = {0.001, 0.0, 0.0};   // 10 N
+  const HdrResult r = render(c, m, f, pen);
+  EXPECT_LT((r.gamma_I_PF[0] - Vec3(0, 0, 22.0)).norm(), 1e-12);
+  EXPECT_LT((r.gamma_f_PF[0] - Vec3(-30.0, 0, 0)).norm(), 1e-12);
+  EXPECT_FALSE(r.kinetic[0]);
+  EXPECT_LT((r.gamma_f_PF[1] - Vec3(0, -50.0, 0)).norm(), 1e-12);
+  EXPECT_TRUE(r.kinetic[1]);
+  // h_r = sum G_r, moments q x G_r: G_r0 = (-30, 0, 22) at (0.1,0,0): M = (0, -2.2, 0);
+  // G_r1 = (0, -50, 10) at (-0.1, 0, 0): M = (0, 1, 5).
+  Wrench expect;
+  expect << -30.0, -50.0, 32.0, 0.0, -1.2, 5.0;
+  EXPECT_LT((r.h_r_PF - expect).norm(), 1e-12);
+}
+
+TEST(Hdr, PushesButNeverPullsAndRestitutionScalesTheRebound) {
+  Material m = rigid_floor();
+  m.stiffness_N_m = 1.0e4;
+  m.damping_N_s_m = 400.0;
+  m.restitution = 0.5;
+  const Contacts c = to_contacts(sole_set(m, 0.0, 1));
+  FopResult f;
+  f.count = 1;
+  Penetrations pen{};
+  pen[0] = {0.001, -0.5, 0.0};  // leaving fast: K b + B b' = 10 - 200 < 0 -> zero, not a pull
+  HdrResult r = render(c, m, f, pen);
+  EXPECT_NEAR(r.gamma_r_PF[0].z(), 0.0, 1e-12);
+  // Rebound well past the blend: the spring returns e^2 of its force.
+  m.damping_N_s_m = 0.0;
+  pen[0] = {0.002, -0.1, 0.0};
+  r = render(c, m, f, pen);
+  EXPECT_NEAR(r.gamma_r_PF[0].z(), 0.25 * 20.0, 1e-12);
+  pen[0] = {0.002, +0.1, 0.0};  // compression: the full spring
+  r = render(c, m, f, pen);
+  EXPECT_NEAR(r.gamma_r_PF[0].z(), 20.0, 1e-12);
+}
+
+TEST(Hdr, RestitutionCoefficientOfADroppedMass) {
+  // A 3 kg mass hits an undamped floor at 0.5 m/s: it leaves at about e times that.
+  Material m = rigid_floor();
+  m.stiffness_N_m = 2.0e4;
+  m.damping_N_s_m = 0.0;
+  m.restitution = 0.6;
+  const Contacts c = to_contacts(sole_set(m, 0.0, 1));
+  FopResult f;
+  f.count = 1;
+  double x = 0.0, v = -0.5;  // x < 0 is penetration
+  const double dt = 1e-5, mass = 3.0;
+  for (int i = 0; i < 200000 && !(x > 0.0 && v > 0.0); ++i) {
+    Penetrations pen{};
+    pen[0] = {std::max(0.0, -x), x < 0.0 ? -v : 0.0, 0.0};
+    const double F = render(c, m, f, pen).gamma_r_PF[0].z();
+    v += F / mass * dt;
+    x += v * dt;
+  }
+  EXPECT_NEAR(v / 0.5, 0.6, 0.03);
+}
+
+TEST(Proxy, StaticProxyFollowsThePlatformBetweenSets) {
+  const Contacts c = to_contacts(sole_set(rigid_floor(), 0.003));
+  PenetrationProxy p(ProxyKind::kStatic);
+  p.on_set(c, 7, Vec3(0, 0, 0.1), Mat3::Identity());
+  // 2 mm lower than at the set: 5 mm deep, sinking at 0.1 m/s.
+  const Penetrations pen =
+      p.update(c, Vec3(0, 0, 0.098), Mat3::Identity(), Vec3(0, 0, -0.1), Vec3::Zero(), Vec3::Zero(), Vec3::Zero());
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(pen[static_cast<std::size_t>(i)].depth_m, 0.005, 1e-12);
+    EXPECT_NEAR(pen[static_cast<std::size_t>(i)].rate_m_s, 0.1, 1e-12);
+  }
+  // A static proxy ignores the VEM's later depths for the same object; a dynamic one takes them.
+  const Contacts c2 = to_contacts(sole_set(rigid_floor(), 0.0));
+  p.on_set(c2, 7, Vec3(0, 0, 0.098), Mat3::Identity());
+  EXPECT_NEAR(
+      p.update(c2, Vec3(0, 0, 0.098), Mat3::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero())[0]
+          .depth_m,
+      0.005, 1e-12);
+  PenetrationProxy d(ProxyKind::kDynamic);
+  d.on_set(c, 7, Vec3(0, 0, 0.1), Mat3::Identity());
+  d.on_set(c2, 7, Vec3(0, 0, 0.098), Mat3::Identity());
+  EXPECT_NEAR(
+      d.update(c2, Vec3(0, 0, 0.098), Mat3::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero())[0]
+          .depth_m,
+      0.0, 1e-12);
+}
