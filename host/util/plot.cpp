@@ -30,8 +30,12 @@ std::string render_png(const Plot& p, const std::string& png_path) {
     }
     for (std::size_t s = 0; s < p.series.size(); ++s) {
       out << "# " << p.series[s].title << "\n";
-      for (std::size_t i = 0; i < p.series[s].x.size() && i < p.series[s].y.size(); ++i) {
-        out << p.series[s].x[i] << '\t' << p.series[s].y[i] << '\n';
+      const Series& se = p.series[s];
+      const bool has_z = !se.z.empty();
+      for (std::size_t i = 0; i < se.x.size() && i < se.y.size() && (!has_z || i < se.z.size()); ++i) {
+        out << se.x[i] << '\t' << se.y[i];
+        if (has_z) out << '\t' << se.z[i];
+        out << '\n';
       }
       out << "\n\n";  // gnuplot data-set separator, addressed by `index`
     }
@@ -47,13 +51,23 @@ std::string render_png(const Plot& p, const std::string& png_path) {
   cmd += "set title " + quote(p.title) + "\nset xlabel " + quote(p.xlabel) + "\nset ylabel " + quote(p.ylabel) + "\n";
   cmd += "set grid\nset key outside right\n";
   for (const auto& e : p.extra) cmd += e + "\n";
-  cmd += "plot ";
-  for (std::size_t s = 0; s < p.series.size(); ++s) {
-    if (s > 0) cmd += ", ";
-    cmd += quote(tsv) + " index " + std::to_string(s) + " using 1:2 with " + p.series[s].style + " title " +
-           quote(p.series[s].title);
+  if (!p.raw_plot.empty()) {
+    std::string raw = p.raw_plot;
+    const std::string key = "$DATA";
+    for (std::size_t at = raw.find(key); at != std::string::npos; at = raw.find(key, at)) {
+      raw.replace(at, key.size(), quote(tsv));
+      at += tsv.size() + 2;
+    }
+    cmd += raw + "\n";
+  } else {
+    cmd += "plot ";
+    for (std::size_t s = 0; s < p.series.size(); ++s) {
+      if (s > 0) cmd += ", ";
+      cmd += quote(tsv) + " index " + std::to_string(s) + (p.series[s].z.empty() ? " using 1:2" : " using 1:2:3") +
+             " with " + p.series[s].style + " title " + quote(p.series[s].title);
+    }
+    cmd += "\n";
   }
-  cmd += "\n";
   (void)std::fputs(cmd.c_str(), gp);
   const int status = pclose(gp);
   if (status != 0) {

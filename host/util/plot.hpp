@@ -13,6 +13,9 @@ struct Series {
   std::vector<double> x;
   std::vector<double> y;
   std::string style{"lines"};  // any gnuplot `with` style: lines, points, boxes, linespoints
+  // Optional third column (heatmaps: `with image`, pm3d). When set, the series is written as
+  // x y z rows and plotted `using 1:2:3`.
+  std::vector<double> z;
 };
 
 struct Plot {
@@ -21,6 +24,9 @@ struct Plot {
   std::string ylabel;
   std::vector<Series> series;
   std::vector<std::string> extra;  // raw gnuplot commands (ranges, xtics, arrows...)
+  // Optional raw plot command replacing the generated `plot ...` line; `$DATA` in it stands for
+  // the quoted TSV path (series s is `index s`), e.g. "plot $DATA index 0 using 1:2:3 with image".
+  std::string raw_plot;
   int width_px{900};
   int height_px{500};
 };
