@@ -25,3 +25,9 @@ target_link_libraries(cdli-gait-replay PRIVATE cdli_haptics cdli_plot)
 target_compile_definitions(cdli-gait-replay PRIVATE
   CDLI_GAIT_FILE="${CMAKE_SOURCE_DIR}/../shared/data/gait/opensim_subject01_walk_grf.mot")
 cdli_host(cdli-gait-replay)
+
+add_subdirectory(mechanics)
+find_package(Threads REQUIRED)
+add_executable(cdli-workspace tools/cdli_workspace.cpp)
+target_link_libraries(cdli-workspace PRIVATE cdli_mechanics cdli_plot Threads::Threads)
+cdli_host(cdli-workspace)
