@@ -9,7 +9,7 @@ endif()
 
 set(CDLI_GAIT_FILE ${CMAKE_SOURCE_DIR}/../shared/data/gait/opensim_subject01_walk_grf.mot)
 
-foreach(t test_fop test_gait test_geometry_hdr)
+foreach(t test_fop test_gait test_geometry_hdr test_stability)
   add_executable(hap_${t} ${t}.cpp)
   target_link_libraries(hap_${t} PRIVATE cdli_haptics GTest::gtest_main ${CMAKE_DL_LIBS})
   target_compile_definitions(hap_${t} PRIVATE CDLI_GAIT_FILE="${CDLI_GAIT_FILE}")

@@ -33,6 +33,8 @@ FootHaptics::FootHaptics(std::uint8_t foot, FootCycleConfig cfg)
 
 const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set, const PlatformState& st,
                                          const Vec6& twist_d_G, double dt_s) {
+  poses_[static_cast<std::size_t>(pose_head_)] = PoseAt{now_s, st.p_G, st.Q};
+  pose_head_ = (pose_head_ + 1) % kPoseHistory;
   const Vec3 f_a = st.h_a_PF.head<3>();
   const double load_N = -f_a.z();
   FootCycleOutput& o = out_;
@@ -40,7 +42,20 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   if (new_set != nullptr && !o.vem.freeze && new_set->foot == foot_) {
     set_ = *new_set;
     contacts_ = merge_contacts(set_, cfg_.geometry.merge_distance_m);
-    proxy_.on_set(contacts_, set_.object_id, st.p_G, st.Q);
+    // The pose at the set's stamp: the newest recorded pose not after it.
+    const double stamp_s = static_cast<double>(set_.stamp_ns) * 1e-9;
+    Vec3 p_at = st.p_G;
+    Mat3 Q_at = st.Q;
+    for (int i = 0; i < kPoseHistory; ++i) {
+      const PoseAt& h = poses_[static_cast<std::size_t>((pose_head_ - 1 - i + 2 * kPoseHistory) % kPoseHistory)];
+      if (h.t_s < 0.0) break;
+      if (h.t_s <= stamp_s + 1e-9) {
+        p_at = h.p_G;
+        Q_at = h.Q;
+        break;
+      }
+    }
+    proxy_.on_set(contacts_, set_.object_id, p_at, Q_at);
   }
   o.selection = geometry_.select(contacts_, set_.material, st.h_a_PF, st.Q);
   o.fop = fop_.solve(contacts_, o.selection, set_.material.mu_s, st.h_a_PF);

@@ -6,27 +6,37 @@
 namespace cdli::haptics {
 
 double PassivityDof::impedance(double f, double v, double dt) {
-  energy_ += -f * v * dt;
+  // The force of the last period acted while the velocity went from v_prev to v: the energy it
+  // put in is f_prev times the trapezoidal displacement. Sampling f and v at the same instant
+  // instead misses the zero-order hold's own energy (Colgate's K T / 2), which is exactly what
+  // makes a stiff sampled wall active.
+  if (primed_) energy_ += -f_prev_ * 0.5 * (v + v_prev_) * dt;
   alpha_ = 0.0;
   const double v2 = v * v;
   if (energy_ < 0.0 && v2 > cfg_.v2_floor) {
+    // Dissipate the deficit over the coming period; the observer measures it next cycle.
     alpha_ = std::min(-energy_ / (dt * v2), cfg_.alpha_max);
     f -= alpha_ * v;
-    energy_ += alpha_ * v2 * dt;
   }
+  primed_ = true;
+  f_prev_ = f;
+  v_prev_ = v;
   return f;
 }
 
-double PassivityDof::admittance(double f_h, double v, double dt) {
-  // Energy the admittance absorbs from the user.
-  energy_ += f_h * v * dt;
+double PassivityDof::admittance(double f_h, double v_cmd, double v_meas, double dt) {
+  // Energy the admittance absorbs from the user over the last period.
+  if (primed_) energy_ += 0.5 * (f_h + f_prev_) * 0.5 * (v_meas + v_prev_) * dt;
+  double v = v_cmd;
   beta_ = 0.0;
   const double f2 = f_h * f_h;
   if (energy_ < 0.0 && f2 > cfg_.f2_floor) {
     beta_ = std::min(-energy_ / (dt * f2), cfg_.beta_max);
     v += beta_ * f_h;
-    energy_ += beta_ * f2 * dt;
   }
+  primed_ = true;
+  f_prev_ = f_h;
+  v_prev_ = v_meas;
   return v;
 }
 

@@ -52,7 +52,9 @@ Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen);
 class FootHaptics {
  public:
   explicit FootHaptics(std::uint8_t foot, FootCycleConfig cfg = {});
-  // new_set: the set the inbox handed over this cycle, or nullptr. twist_d_G: the desired twist
+  // new_set: the set the inbox handed over this cycle, or nullptr. now_s and the sets' stamp_ns
+  // are on one monotonic clock: a set is anchored at the platform pose of its stamp (up to
+  // kPoseHistory ms back), so the VEM's latency does not shift the proxy planes. twist_d_G: the desired twist
   // (washout) of the admittance DOFs.
   const FootCycleOutput& step(double now_s, const ContactSet* new_set, const PlatformState& st, const Vec6& twist_d_G,
                               double dt_s);
@@ -76,6 +78,14 @@ class FootHaptics {
   Vec3 hold_p_G_{Vec3::Zero()};
   Mat3 hold_Q_{Mat3::Identity()};
   FootCycleOutput out_{};
+  static constexpr int kPoseHistory = 128;
+  struct PoseAt {
+    double t_s{-1.0};
+    Vec3 p_G{Vec3::Zero()};
+    Mat3 Q{Mat3::Identity()};
+  };
+  std::array<PoseAt, kPoseHistory> poses_{};
+  int pose_head_{0};
 };
 
 }  // namespace cdli::haptics

@@ -3,7 +3,8 @@
 // Time-domain passivity observer and controller (Hannaford & Ryu 2002), one per DOF. The port
 // is the virtual environment plus controller seen from the platform: f is the force (or moment)
 // the controller commands on the platform along the DOF, v the platform's velocity. The
-// observer integrates the energy the port has absorbed, E = sum(-f v dT); a passive port keeps
+// observer integrates the energy the port has absorbed, E = sum(-f v dT), each period's force
+// against the trapezoidal displacement it acted over; a passive port keeps
 // E >= 0. When E < 0 the controller dissipates exactly the excess:
 //   impedance causality (v in, f out): a variable damper, f' = f - alpha v,
 //     alpha = -E / (dT v^2), capped at alpha_max, with v^2 floored;
@@ -28,19 +29,26 @@ class PassivityDof {
   explicit PassivityDof(PassivityConfig cfg = {}) : cfg_(cfg) {}
   // Impedance causality: returns the corrected force.
   double impedance(double f, double v, double dt);
-  // Admittance causality: f_h the user's force, v the admittance's velocity command; returns the
-  // corrected velocity command.
-  double admittance(double f_h, double v, double dt);
+  // Admittance causality: f_h the user's force, v_cmd the admittance's velocity command, v_meas
+  // the platform's measured velocity (the energy is observed on what the user really got, so a
+  // lag between command and motion is inside the observed port); returns the corrected command.
+  double admittance(double f_h, double v_cmd, double v_meas, double dt);
   [[nodiscard]] double energy() const { return energy_; }
   [[nodiscard]] double last_alpha() const { return alpha_; }
   [[nodiscard]] double last_beta() const { return beta_; }
-  void reset() { energy_ = alpha_ = beta_ = 0.0; }
+  void reset() {
+    energy_ = alpha_ = beta_ = f_prev_ = v_prev_ = 0.0;
+    primed_ = false;
+  }
 
  private:
   PassivityConfig cfg_;
   double energy_{0.0};
   double alpha_{0.0};
   double beta_{0.0};
+  double f_prev_{0.0};
+  double v_prev_{0.0};
+  bool primed_{false};
 };
 
 // Six of them for one platform; the causality per DOF follows the control class (admittance
