@@ -31,3 +31,8 @@ find_package(Threads REQUIRED)
 add_executable(cdli-workspace tools/cdli_workspace.cpp)
 target_link_libraries(cdli-workspace PRIVATE cdli_mechanics cdli_plot Threads::Threads)
 cdli_host(cdli-workspace)
+
+# The mechanism in software (the simulator issue); last, so that it sees every host library.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt AND TARGET cdli_mechanics)
+  add_subdirectory(sim)
+endif()

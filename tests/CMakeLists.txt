@@ -9,3 +9,8 @@ add_subdirectory(fuzz)
 add_subdirectory(bench)
 add_subdirectory(haptics)
 add_subdirectory(mechanics)
+
+# The mechanism in software (the simulator issue); last, so that it sees every host library.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
+  add_subdirectory(sim)
+endif()
