@@ -264,7 +264,7 @@ std::string draw(const std::string& dir, const std::string& name, const Platform
   plot.ylabel = xz ? "z (m)" : "y (m)";
   plot.width_px = 1000;
   plot.height_px = xz ? 560 : 420;
-  plot.extra = {"set palette defined (-1 'red', 0 'white', 1 'blue')", "set cbrange [-200:1000]",
+  plot.extra = {"set palette defined (-200 'red', 0 'white', 1000 'blue')", "set cbrange [-200:1000]",
                 "set cblabel 'margin (N)'", "set size ratio -1", "unset key"};
   plot.raw_plot = "plot $DATA index 0 using 1:2:3 with image";
   const std::string path = dir + "/" + name + (xz ? "_margin_xz.png" : "_margin_xy.png");

@@ -24,3 +24,20 @@ endforeach()
 if(CDLI_SANITIZE)
   target_compile_options(mech_test_otd PRIVATE -O1)
 endif()
+
+# cdli-otd answers a hand-checked problem (W = [I 1 -1], h = 10: tau_7 - tau_6 >= 20 binds).
+add_test(NAME mech.cdli_otd_tool COMMAND sh -c
+  "echo '{\"W\":[[1,0,0,0,0,0,1,-1],[0,1,0,0,0,0,1,-1],[0,0,1,0,0,0,1,-1],[0,0,0,1,0,0,1,-1],[0,0,0,0,1,0,1,-1],[0,0,0,0,0,1,1,-1]],\"h\":[10,10,10,10,10,10],\"tau_min\":30,\"tau_max\":2000}' | $<TARGET_FILE:cdli-otd>")
+set_tests_properties(mech.cdli_otd_tool PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"status\":\"ok\",\"tau\":\\[30\\.0[0-9]*,30\\.0,30\\.0,30\\.0,30\\.0,30\\.0[0-9]*,30\\.0,50\\.0")
+
+# The full-grid proof of the shipped anchors (5 cm / 5 deg, both platforms; ~50 s in release,
+# too slow under ASan, so release only). The shipped anchors do not meet the design wrench set
+# (docs/mechanics.md): this runs as a regression guard, failing if any margin drops below the
+# recorded worst case or any own-platform interference appears. Left-right pairs are reported by
+# the tool but not guarded here (most sampled pairs interfere today).
+if(NOT CDLI_SANITIZE)
+  add_test(NAME mech.workspace_full_grid_regression
+    COMMAND $<TARGET_FILE:cdli-workspace> --regression-min-margin -6412 --pairs 0 --adjacent 0)
+  set_tests_properties(mech.workspace_full_grid_regression PROPERTIES TIMEOUT 300)
+endif()
