@@ -21,5 +21,7 @@ add_library(cdli_haptics STATIC
   src/gait_replay.cpp
 )
 target_include_directories(cdli_haptics PUBLIC include)
+# The generated ContactSet.h as a system header: it is idlc's, not ours to lint.
+target_include_directories(cdli_haptics SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(cdli_haptics PUBLIC Eigen3::Eigen cdli_contact_idl CycloneDDS::ddsc)
 cdli_host(cdli_haptics)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <deque>
 
 #include "cdli/haptics/foot_cycle.hpp"
@@ -145,7 +146,9 @@ TEST(Stability, StiffeningLegUnderAdmittanceControl) {
 // §1.4 item 6: the foot lands on a rigid floor while the VEM's contact sets (100 Hz) arrive
 // 10-50 ms late. The foot cycle (static proxy, admittance on the normal) must settle.
 TEST(Stability, LandingWithVemDelay) {
+  const bool quick = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0;
   for (int delay_ms : {10, 20, 30, 40, 50}) {
+    if (quick && delay_ms != 10 && delay_ms != 50) continue;
     FootCycleConfig cfg;
     cfg.proxy = ProxyKind::kStatic;
     FootHaptics foot(1, cfg);

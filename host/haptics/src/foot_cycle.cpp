@@ -21,7 +21,7 @@ Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen) {
   return JtJ.ldlt().solve(Jtb);
 }
 
-FootHaptics::FootHaptics(std::uint8_t foot, FootCycleConfig cfg)
+FootHaptics::FootHaptics(std::uint8_t foot, const FootCycleConfig& cfg)
     : foot_(foot),
       cfg_(cfg),
       geometry_(cfg.geometry),

@@ -23,9 +23,9 @@ FootColumns right_foot_columns() {
 
 FootColumns left_foot_columns() {
   FootColumns c;
-  for (auto& s : c.force) s = "1_" + s;
-  for (auto& s : c.cop) s = "1_" + s;
-  for (auto& s : c.torque) s = "1_" + s;
+  for (auto& s : c.force) s.insert(0, "1_");
+  for (auto& s : c.cop) s.insert(0, "1_");
+  for (auto& s : c.torque) s.insert(0, "1_");
   return c;
 }
 

@@ -51,7 +51,7 @@ Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen);
 
 class FootHaptics {
  public:
-  explicit FootHaptics(std::uint8_t foot, FootCycleConfig cfg = {});
+  explicit FootHaptics(std::uint8_t foot, const FootCycleConfig& cfg = {});
   // new_set: the set the inbox handed over this cycle, or nullptr. now_s and the sets' stamp_ns
   // are on one monotonic clock: a set is anchored at the platform pose of its stamp (up to
   // kPoseHistory ms back), so the VEM's latency does not shift the proxy planes. twist_d_G: the desired twist

@@ -57,7 +57,7 @@ Wrench wrench_ft_to_cm(const Wrench& h_ft_G, const Mat3& Q, const Vec3& r_cm_PF)
 
 class HybridController {
  public:
-  explicit HybridController(HybridGains g = {}) : g_(g) {}
+  explicit HybridController(const HybridGains& g = {}) : g_(g) {}
   HybridOutput step(const HybridInput& in);
   void reset();
   [[nodiscard]] const HybridGains& gains() const { return g_; }

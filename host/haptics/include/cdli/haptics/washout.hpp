@@ -43,7 +43,7 @@ struct WashoutOutput {
 
 class Washout {
  public:
-  explicit Washout(WashoutConfig cfg = {}) : cfg_(cfg) {}
+  explicit Washout(const WashoutConfig& cfg = {}) : cfg_(cfg) {}
   WashoutOutput step(const std::array<WashoutFoot, 2>& feet, double dt);
   // Controlled stop (a silent VEM): the belt decelerates at a_max to rest.
   void set_stopping(bool stop) { stopping_ = stop; }

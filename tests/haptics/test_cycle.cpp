@@ -1,0 +1,247 @@
+// SPDX-License-Identifier: Apache-2.0
+// The 1 kHz cycle allocates nothing (global operator new and malloc counted around it); the
+// VEM watchdog (30 ms, freeze, hold, one event); bumpless class switching; the DDS sample size
+// with the real serializer, a loopback round trip and counted rejections.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <thread>
+
+#include "cdli/haptics/contact_dds.hpp"
+#include "cdli/haptics/foot_cycle.hpp"
+#include "cdli/haptics/washout.hpp"
+#include "common.hpp"
+
+namespace {
+std::atomic<long> g_allocs{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
+  void* p = std::malloc(n == 0 ? 1 : n);
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#pragma GCC diagnostic pop
+
+#if !defined(__SANITIZE_ADDRESS__)
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* malloc(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
+  return __libc_malloc(n);
+}
+#endif
+
+using namespace cdli::haptics;
+using namespace cdli::haptics::testing;
+
+TEST(Cycle, BothFeetAllocateNothing) {
+  FootHaptics feet[2] = {FootHaptics(0), FootHaptics(1)};
+  Washout wash;
+  ContactSet s = sole_set(rigid_floor(), 0.002);
+  PlatformState st;
+  st.h_a_PF << 60.0, -20.0, -600.0, 5.0, -20.0, 2.0;
+  const int n = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0 ? 400 : 2000;
+  g_counting = true;
+  for (int k = 0; k < n; ++k) {
+    const double t = k * 1e-3;
+    for (int f = 0; f < 2; ++f) {
+      s.foot = static_cast<std::uint8_t>(f);
+      s.seq = static_cast<std::uint32_t>(k);
+      st.h_a_PF(0) = 60.0 * std::sin(0.01 * k) + (k > n / 2 ? 900.0 : 0.0);  // stick, then slip
+      (void)feet[f].step(t, (k % 10 == 0 && k < 3 * n / 4) ? &s : nullptr, st, Vec6::Zero(), 1e-3);
+    }
+    (void)wash.step({WashoutFoot{{0.1, 0.1}, 600.0}, WashoutFoot{{-0.1, -0.1}, 0.0}}, 1e-3);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
+}
+
+TEST(VemWatchdog, SilentVemHoldsAStandingPerson) {
+  FootHaptics foot(0);
+  ContactSet s = sole_set(rigid_floor(), 0.001);
+  PlatformState st;
+  st.h_a_PF(2) = -700.0;
+  int events = 0;
+  double frozen_at = -1.0;
+  for (int k = 0; k < 1500; ++k) {
+    const double t = k * 1e-3;
+    const bool send = k < 200 && k % 10 == 0;  // the VEM dies after 0.2 s
+    const FootCycleOutput& o = foot.step(t, send ? &s : nullptr, st, Vec6::Zero(), 1e-3);
+    events += o.vem.raise ? 1 : 0;
+    if (o.vem.freeze && frozen_at < 0.0) frozen_at = t;
+    if (o.vem.freeze) {
+      // The loaded DOFs stay in admittance: the normal direction is selected.
+      EXPECT_GT(o.hybrid.Pi_eff(2, 2), 0.99) << t;
+      EXPECT_TRUE(o.vem.hold_admittance);
+    }
+  }
+  EXPECT_EQ(events, 1);
+  EXPECT_NEAR(frozen_at, 0.190 + 0.031, 1.5e-3);  // last set at 0.19 s, > 30 ms later
+  EXPECT_EQ(foot.watchdog().state(), VemState::kStopped);
+  EXPECT_FALSE(foot.watchdog().reset(1.6));  // refused while the VEM is silent
+}
+
+TEST(Hybrid, ClassSwitchDoesNotMakeTheWrenchJump) {
+  HybridController hc;
+  HybridInput in;
+  in.h_a_G(2) = -600.0;
+  in.h_r_G(2) = 600.0;
+  in.pose_err_G(2) = 0.002;
+  Vec6 adm;
+  adm << 0, 0, 1, 1, 1, 0;
+  double max_step = 0.0, prev = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    in.Pi_G = k < 200 ? Mat6::Zero() : Mat6(adm.asDiagonal());  // impedance -> admittance
+    const double fz = hc.step(in).h_o_ft_G(2);
+    if (k > 150) max_step = std::max(max_step, std::abs(fz - prev));
+    prev = fz;
+  }
+  // Without transfer the output would jump by Kp*e + h_p - h_r ~ 600 N at k = 200.
+  EXPECT_LT(max_step, 20.0);
+  EXPECT_LE(hc.integral_pos().cwiseAbs().maxCoeff(), hc.gains().i_pos_max.maxCoeff());
+}
+
+TEST(Washout, KeepsTheWalkerNearTheCentre) {
+  // A walker at 1.0 m/s over the ground (the gait's belt speed is 0.5-0.6 m/s; 1.0 is harder),
+  // accelerating over 1 s, 0.55 s steps, alternating stance, on the loaded platform as a belt.
+  Washout w;
+  const double dt = 1e-3, step_T = 0.55, L = 0.55;
+  double body = 0.0;
+  std::array<double, 2> foot{0.1, -0.1};
+  double worst_mean = 0.0, mean_acc = 0.0;
+  int n = 0;
+  for (int k = 0; k < 30000; ++k) {
+    const double t = k * dt;
+    const double speed = std::min(1.0, t);
+    const int stance = static_cast<int>(t / step_T) % 2;
+    WashoutFoot f[2];
+    for (int i = 0; i < 2; ++i) {
+      f[i].p_G = Eigen::Vector2d(foot[static_cast<std::size_t>(i)], 0.0);
+      f[i].load_N = i == stance ? 650.0 : 0.0;
+    }
+    const WashoutOutput o = w.step({f[0], f[1]}, dt);
+    // Stance foot: carried by its platform; body over it advances at the walking speed; swing
+    // foot: moves with the body plus its swing toward the next step.
+    const auto st = static_cast<std::size_t>(stance);
+    foot[st] += o.v_cmd_G[st].x() * dt;
+    body += (speed + o.v_cmd_G[st].x()) * dt;
+    const double phase = std::fmod(t, step_T) / step_T;
+    foot[1 - st] = body + (phase - 0.5) * L;
+    mean_acc += body;
+    ++n;
+    if (n == 1100) {
+      if (t > 5.0) worst_mean = std::max(worst_mean, std::abs(mean_acc / n));
+      mean_acc = 0.0;
+      n = 0;
+    }
+  }
+  std::printf("washout: worst stride-mean walker offset %.3f m, accumulated world shift %.2f m\n", worst_mean,
+              w.world_from_lab().translation().x());
+  EXPECT_LT(worst_mean, 0.3);
+  EXPECT_GT(w.world_from_lab().translation().x(), 20.0);  // the avatar walked on
+}
+
+TEST(ContactDds, SampleSizeAndLoopbackRoundTripWithRejections) {
+  ContactSet s = sole_set(rigid_floor(), 0.001);
+  s.count = 8;
+  for (std::size_t i = 4; i < 8; ++i) s.points[i] = s.points[i - 4], s.points[i].q_PF.z() = 0.05;
+  WireStorage ws;
+  cdli_haptics_msg_ContactSet w;
+  to_wire(s, ws, w);
+  const std::uint32_t size = serialized_size(w);
+  std::printf("ContactSet, 8 points: %u bytes serialized (XCDR2 with header)\n", size);
+  EXPECT_LE(size, 512U);
+
+  ContactDds pub, sub;
+  std::string err;
+  ASSERT_TRUE(pub.open(DDS_DOMAIN_DEFAULT, true, false, err)) << err;
+  ASSERT_TRUE(sub.open(DDS_DOMAIN_DEFAULT, false, true, err)) << err;
+  ASSERT_TRUE(pub.wait_matched(0, 5000));
+  cdli_haptics_msg_Material mat{1, 0, 1e5F, 300.0F, 0.0F, 0.6F, 0.5F, 0.3F};
+  cdli_haptics_msg_MaterialTable table{1, {1, 1, &mat, false}};
+  ASSERT_TRUE(pub.write(table));
+  ContactInbox left(0), right(1);
+  for (int i = 0; i < 300 && sub.materials().count == 0; ++i) {
+    (void)sub.poll(left, right);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(sub.materials().count, 1);
+  s.count = 4;
+  s.foot = 0;
+  s.seq = 1;
+  to_wire(s, ws, w);
+  ws.n[2].z = std::nanf("");  // a NaN in a normal: rejected and counted
+  ASSERT_TRUE(pub.write(w));
+  s.seq = 2;
+  to_wire(s, ws, w);
+  ASSERT_TRUE(pub.write(w));
+  ContactSet got;
+  bool have = false;
+  for (int i = 0; i < 300 && left.accepted() + left.rejected() < 2; ++i) {
+    (void)sub.poll(left, right);
+    have = left.take(got) || have;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  have = left.take(got) || have;
+  EXPECT_EQ(left.rejected(Reject::kNonFinite), 1U);
+  EXPECT_EQ(left.accepted(), 1U);
+  ASSERT_TRUE(have);
+  EXPECT_EQ(got.seq, 2U);
+  EXPECT_EQ(got.count, 4);
+  EXPECT_EQ(left.last_good().seq, 2U);
+}
+
+TEST(ContactSet, ValidationRejectsAndCounts) {
+  MaterialTable mt;
+  ASSERT_TRUE(mt.put(rigid_floor()));
+  ContactSet s = sole_set(rigid_floor(), 0.001);
+  s.seq = 5;
+  WireStorage ws;
+  cdli_haptics_msg_ContactSet w;
+  ContactInbox inbox(0);
+  to_wire(s, ws, w);
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kNone);
+  w.seq = 6;
+  ws.n[0] = {0.0F, 0.0F, 2.0F};
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kBadNormal);
+  to_wire(s, ws, w);
+  w.seq = 6;
+  w.penetrations_m._length = 3;
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kSizeMismatch);
+  to_wire(s, ws, w);
+  w.seq = 5;
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kStale);
+  to_wire(s, ws, w);
+  w.seq = 7;
+  w.material_id = 99;
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kUnknownMaterial);
+  to_wire(s, ws, w);
+  w.seq = 8;
+  w.points_PF._length = 9;
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kTooMany);
+  EXPECT_EQ(inbox.rejected(), 5U);
+  EXPECT_EQ(inbox.last_good().seq, 5U);  // the last good set is kept
+}
