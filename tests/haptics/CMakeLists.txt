@@ -2,7 +2,7 @@
 # Haptics tests. The oracle comparisons take their case count from the environment so that
 # the ASan (Debug) build stays within seconds.
 if(CDLI_SANITIZE)
-  set(CDLI_FOP_ORACLE_CASES 40)
+  set(CDLI_FOP_ORACLE_CASES 120)
   set(CDLI_HAP_QUICK 1)
 else()
   set(CDLI_FOP_ORACLE_CASES 600)

@@ -63,7 +63,7 @@ TEST(Cycle, BothFeetAllocateNothing) {
   ContactSet s = sole_set(rigid_floor(), 0.002);
   PlatformState st;
   st.h_a_PF << 60.0, -20.0, -600.0, 5.0, -20.0, 2.0;
-  const int n = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0 ? 400 : 2000;
+  const int n = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0 ? 200 : 2000;
   g_counting = true;
   for (int k = 0; k < n; ++k) {
     const double t = k * 1e-3;

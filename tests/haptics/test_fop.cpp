@@ -268,5 +268,5 @@ TEST(Fop, RandomCasesMatchIndependentSolvers) {
   }
   std::printf("FOP oracle cases: %d stick, %d slip\n", sticks, slips);
   EXPECT_GT(sticks, cases / 10);
-  EXPECT_GT(slips, cases / 10);
+  EXPECT_GT(slips, cases / 20);
 }

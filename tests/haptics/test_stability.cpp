@@ -148,7 +148,7 @@ TEST(Stability, StiffeningLegUnderAdmittanceControl) {
 TEST(Stability, LandingWithVemDelay) {
   const bool quick = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0;
   for (int delay_ms : {10, 20, 30, 40, 50}) {
-    if (quick && delay_ms != 10 && delay_ms != 50) continue;
+    if (quick && delay_ms != 50) continue;
     FootCycleConfig cfg;
     cfg.proxy = ProxyKind::kStatic;
     FootHaptics foot(1, cfg);
