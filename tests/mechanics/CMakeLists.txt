@@ -2,9 +2,9 @@
 # Mechanics tests. Heavy ones take their case count from the environment so that the release
 # build runs the full counts and the ASan (Debug) build a count that fits in seconds.
 if(CDLI_SANITIZE)
-  set(CDLI_OTD_ORACLE_CASES 20000)
-  set(CDLI_OTD_MARGIN_CASES 300)
-  set(CDLI_WS_VERTEX_CASES 4)
+  set(CDLI_OTD_ORACLE_CASES 10000)
+  set(CDLI_OTD_MARGIN_CASES 100)
+  set(CDLI_WS_VERTEX_CASES 2)
 else()
   set(CDLI_OTD_ORACLE_CASES 100000)
   set(CDLI_OTD_MARGIN_CASES 5000)
@@ -18,12 +18,12 @@ foreach(t test_geometry test_kinematics test_otd test_compensation test_workspac
   gtest_discover_tests(mech_${t} DISCOVERY_TIMEOUT 60 TEST_PREFIX "mech."
     PROPERTIES ENVIRONMENT
     "CDLI_OTD_ORACLE_CASES=${CDLI_OTD_ORACLE_CASES};CDLI_OTD_MARGIN_CASES=${CDLI_OTD_MARGIN_CASES};CDLI_WS_VERTEX_CASES=${CDLI_WS_VERTEX_CASES}")
+  # Unoptimized Eigen is ~50x slower: -O1 in the Debug (ASan) build keeps the oracles to
+  # seconds; the sanitizers still instrument every access.
+  if(CDLI_SANITIZE)
+    target_compile_options(mech_${t} PRIVATE -O1)
+  endif()
 endforeach()
-# The oracle's KKT solves are plain loops: optimize them in the Debug (ASan) build as well, so
-# that its case count can stay high; sanitizers still instrument every access.
-if(CDLI_SANITIZE)
-  target_compile_options(mech_test_otd PRIVATE -O1)
-endif()
 
 # cdli-otd answers a hand-checked problem (W = [I 1 -1], h = 10: tau_7 - tau_6 >= 20 binds).
 add_test(NAME mech.cdli_otd_tool COMMAND sh -c

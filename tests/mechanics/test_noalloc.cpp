@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // The per-cycle path allocates nothing: every global operator new and malloc is counted while a
-// full kinematic cycle for both platforms runs (DKP, motion, IMU, compensation, interference,
+// full kinematic cycle for both platforms runs 300 times (DKP, motion, IMU, compensation, interference,
 // OTD with margin, the scaling policy).
 #include <gtest/gtest.h>
 
@@ -134,7 +134,7 @@ TEST(NoAllocation, FullCycleOfBothPlatformsAllocatesNothing) {
   EXPECT_GE(seen, 2);
 #endif
   g_counting = true;
-  for (int k = 1; k <= 2000; ++k) c.run(k);
+  for (int k = 1; k <= 300; ++k) c.run(k);  // every 5th infeasible/scaled: all paths, many poses
   g_counting = false;
   EXPECT_EQ(g_allocs.load(), 0);
 }

@@ -57,6 +57,7 @@ TEST(Workspace, DesignMarginEqualsWorstOtdMarginOverAllVertices) {
   const Machine m = shipped_machine();
   std::mt19937_64 rng(21);
   const long cases = cdli::mech::testing::env_count("CDLI_WS_VERTEX_CASES", 40);
+  if (cases == 0) GTEST_SKIP() << "CDLI_WS_VERTEX_CASES=0 (the ASan build): run in release";
   for (long c = 0; c < cases; ++c) {
     const PlatformModel& pm = m.platform[static_cast<std::size_t>(c % 2)];
     const Pose pose = random_pose(rng, pm);
