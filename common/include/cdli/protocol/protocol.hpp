@@ -137,10 +137,20 @@ struct MessageSpec {
 
 // ---- specs, expanded from the table ----
 
-#define CDLI_GEN_FIELD_SPEC(name, wire, ctype, count, scale, offset, unit, mn, mx, role, doc)        \
-  FieldSpec{#name,  WireType::wire, count, scale, offset, unit, mn, mx, FieldRole::role, doc,           \
-            (WireType::wire == WireType::f32) ? 0 : raw_of(mn, scale, offset),                         \
-            (WireType::wire == WireType::f32) ? 0 : raw_of(mx, scale, offset), 1.0 / (scale)},
+#define CDLI_GEN_FIELD_SPEC(name, wire, ctype, count, scale, offset, unit, mn, mx, role, doc) \
+  FieldSpec{#name,                                                                            \
+            WireType::wire,                                                                   \
+            count,                                                                            \
+            scale,                                                                            \
+            offset,                                                                           \
+            unit,                                                                             \
+            mn,                                                                               \
+            mx,                                                                               \
+            FieldRole::role,                                                                  \
+            doc,                                                                              \
+            (WireType::wire == WireType::f32) ? 0 : raw_of(mn, scale, offset),                \
+            (WireType::wire == WireType::f32) ? 0 : raw_of(mx, scale, offset),                \
+            1.0 / (scale)},
 #define CDLI_GEN_FIELD_ARRAY(Name, id_base, id_count, dlc, fd, e2e, rate_hz, rate_per, doc) \
   inline constexpr FieldSpec kFields_##Name[] = {CDLI_FIELDS_##Name(CDLI_GEN_FIELD_SPEC)};
 CDLI_MESSAGES(CDLI_GEN_FIELD_ARRAY)
