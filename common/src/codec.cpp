@@ -25,14 +25,20 @@ void put_le(std::uint8_t* p, std::uint32_t raw, std::uint8_t size) {
 // Raw bits as the wire type's integer value (f32 fields are handled apart).
 [[nodiscard]] std::int64_t raw_to_int(WireType w, std::uint32_t raw) {
   switch (w) {
-    case WireType::i8: return static_cast<std::int8_t>(static_cast<std::uint8_t>(raw & 0xFFU));
-    case WireType::i16: return static_cast<std::int16_t>(static_cast<std::uint16_t>(raw & 0xFFFFU));
-    case WireType::i32: return static_cast<std::int32_t>(raw);
-    default: return static_cast<std::int64_t>(raw);
+    case WireType::i8:
+      return static_cast<std::int8_t>(static_cast<std::uint8_t>(raw & 0xFFU));
+    case WireType::i16:
+      return static_cast<std::int16_t>(static_cast<std::uint16_t>(raw & 0xFFFFU));
+    case WireType::i32:
+      return static_cast<std::int32_t>(raw);
+    default:
+      return static_cast<std::int64_t>(raw);
   }
 }
 
-[[nodiscard]] bool is_unscaled(const FieldSpec& f) { return (f.scale == 1.0) && (f.offset == 0.0); }
+[[nodiscard]] bool is_unscaled(const FieldSpec& f) {
+  return (f.scale == 1.0) && (f.offset == 0.0);
+}
 
 // Physical value to raw bits; false when not finite or outside [min, max] after rounding. Only
 // a subtraction, a multiplication and a comparison in double, no division or floor.
