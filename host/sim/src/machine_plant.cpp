@@ -32,9 +32,10 @@ plant::ReelPlantParams reel_params(const mech::Machine& m, const PlantOptions& o
 
 MachinePlant::MachinePlant(const mech::Machine& machine, const PlantOptions& opt)
     : m_{machine}, opt_{opt}, rng_{opt.seed * 0xA0761D6478BD642FULL + 1U} {
-  reels_.reserve(2U * kCables);
-  mean_tension_N_.assign(2U * kCables, 0.0);
-  for (std::size_t i = 0U; i < 2U * static_cast<std::size_t>(kCables); ++i) {
+  constexpr std::size_t kReels = 2U * static_cast<std::size_t>(kCables);
+  reels_.reserve(kReels);
+  mean_tension_N_.assign(kReels, 0.0);
+  for (std::size_t i = 0U; i < kReels; ++i) {
     reels_.emplace_back(reel_params(machine, opt, i));
   }
   for (int k = 0; k < 2; ++k) {

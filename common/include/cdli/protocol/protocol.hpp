@@ -115,7 +115,17 @@ struct FieldSpec {
 
 // round(x), half away from zero, usable in constant expressions (|x| < 2^62).
 [[nodiscard]] constexpr std::int64_t cx_round(double x) {
-  return (x >= 0.0) ? static_cast<std::int64_t>(x + 0.5) : -static_cast<std::int64_t>(-x + 0.5);
+  // Truncate, then look at the exact remainder (x - i is exact for |x| < 2^52): no x + 0.5 step,
+  // which rounds 0.49999999999999994 up.
+  const auto i = static_cast<std::int64_t>(x);
+  const double frac = x - static_cast<double>(i);
+  if (frac >= 0.5) {
+    return i + 1;
+  }
+  if (frac <= -0.5) {
+    return i - 1;
+  }
+  return i;
 }
 [[nodiscard]] constexpr std::int64_t raw_of(double phys, double scale, double offset) {
   return cx_round((phys - offset) / scale);
