@@ -38,7 +38,10 @@ struct ReelProcess {
   ReelProcess(const std::string& bus, int node, const std::string& hil = "") {
     nvm = "/tmp/cdli-test-reel-" + std::to_string(getpid()) + "-" + std::to_string(node) + ".nvm";
     (void)unlink(nvm.c_str());
-    std::vector<std::string> args = {CDLI_REEL_BIN, "--node", std::to_string(node), "--bus", bus, "--params", nvm};
+    // A long emulated IWDG: the tests exercise the protocol, and a loaded CI machine can stall a
+    // process for more than the default 100 ms.
+    std::vector<std::string> args = {CDLI_REEL_BIN, "--node", std::to_string(node), "--bus", bus,
+                                     "--params",    nvm,      "--watchdog-ms",      "2000"};
     if (!hil.empty()) {
       args.push_back("--hil");
       args.push_back(hil);

@@ -25,6 +25,9 @@ TEST(ReelAllocation, ZeroAllocationsAfterInitThroughAFullArmHomeTrackCycle) {
   opt.bus = "mem:alloc-test";
   opt.storage_path = nvm;
   opt.plant_far_end_m = 1.5;
+  // The emulated IWDG is not under test here; under ASan on a loaded machine a 100 ms stall of
+  // this test thread is possible and would "reset" (exit) the test process.
+  opt.watchdog_ms = 10000U;
   ASSERT_EQ(b.open(opt), "");
   auto host_port = can::open_port("mem:alloc-test");
   ASSERT_TRUE(host_port.port);
