@@ -4,9 +4,11 @@
 // control, a stiffening leg under admittance control, and 10-50 ms of VEM delay on landing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <deque>
+#include <numbers>
 
 #include "cdli/haptics/foot_cycle.hpp"
 #include "cdli/haptics/passivity.hpp"
@@ -107,40 +109,105 @@ TEST(Stability, FootReleasedUnderImpedanceControl) {
   EXPECT_LT(with, 0.5 * without);
 }
 
-// Table 1, admittance: an admittance display (virtual mass 2 kg, 5 N·s/m) whose velocity
-// command the platform follows 5 ms late, under a leg modelled as a spring to the hip. A
-// compliant leg is stable; a stiffened one is not.
-TEST(Stability, StiffeningLegUnderAdmittanceControl) {
-  auto run = [](double k_leg, bool with_pc) {
-    const double Mv = 2.0, Bv = 5.0, dt = 1e-3, b_leg = 20.0;
-    double x = 0.0, xd_v = 0.0, peak = 0.0;
-    std::deque<double> vel(5, 0.0);
-    PassivityConfig pcfg;
-    pcfg.beta_max = 1e-3;
-    PassivityDof pc(pcfg);
-    double v = 0.0;
-    for (int k = 0; k < 5000; ++k) {
-      const double f_h = k_leg * (0.005 - x) - b_leg * v;  // the leg pushes toward 5 mm
-      xd_v += (f_h - Bv * xd_v) / Mv * dt;
-      const double v_cmd = with_pc ? pc.admittance(f_h, xd_v, v, dt) : xd_v;
-      vel.push_back(v_cmd);
-      v = vel.front();
-      vel.pop_front();
-      x += v * dt;
-      if (k >= 4000) peak = std::isfinite(x) ? std::max(peak, std::abs(x - 0.005)) : 1e300;
+// Table 1, admittance: an admittance display (virtual mass 2 kg, 5 N·s/m) whose velocity the
+// platform follows 5 ms late (position loop and cables), under a leg modelled as a spring and a
+// damper to the hip. The hip presses 5 mm (and, when `sway`, sways 1 mm at 2 Hz); from
+// t = 0.5 s the leg stiffens from 2 kN/m to k_leg over 0.5 s. The loop k e^{-sT} / (s (M s + B)) is stable for a
+// compliant leg and unstable for a stiff one; the PC (a damper inside the admittance model,
+// driven by the energy observed on the real port) must bring the stiff case back.
+namespace {
+
+struct LegRun {
+  double late_err_m{0.0};  // max |x - hip| over the last second
+  double min_energy_J{0.0};
+  double late_energy_J{0.0};
+  double max_alpha{0.0};
+};
+
+LegRun stiffening_leg(double k_leg, bool with_pc, bool sway) {
+  const double dt = 1e-3, b_leg = 20.0, lag_s = 5e-3;
+  Admittance1 adm;  // 2 kg, 5 N·s/m
+  PassivityDof pc;
+  std::deque<double> vel(static_cast<std::size_t>(std::lround(lag_s / dt)), 0.0);
+  double x = 0.0, v = 0.0;
+  LegRun r;
+  const int n = 5000;
+  for (int k = 0; k < n; ++k) {
+    const double t = k * dt;
+    const double ramp = std::clamp((t - 0.5) / 0.5, 0.0, 1.0);
+    const double k_now = 2.0e3 + ramp * (k_leg - 2.0e3);
+    const double a_sway = sway ? 0.001 : 0.0, w_sway = 2.0 * std::numbers::pi * 2.0;
+    const double hip = 0.005 + a_sway * std::sin(w_sway * t);
+    const double hip_v = a_sway * w_sway * std::cos(w_sway * t);
+    const double f_h = k_now * (hip - x) + b_leg * (hip_v - v);  // the leg's force on the platform
+    const double alpha = with_pc ? pc.admittance_damping(f_h, adm.v_m_s, v, dt) : 0.0;
+    r.max_alpha = std::max(r.max_alpha, alpha);
+    vel.push_back(adm.step(f_h, alpha, dt));
+    v = vel.front();
+    vel.pop_front();
+    x += v * dt;
+    if (!std::isfinite(x) || std::abs(x) > 1.0) {  // diverged: the platform left its workspace
+      r.late_err_m = 1.0;
+      break;
     }
-    return peak;
-  };
-  const double compliant = run(2.0e3, false);
-  const double stiff = run(5.0e4, false);
-  const double stiff_pc = run(5.0e4, true);
-  std::printf("stiffening leg, admittance: late error %.2e m compliant, %.2e m stiff, %.2e m stiff with PC\n",
-              compliant, stiff, stiff_pc);
-  EXPECT_LT(compliant, 1e-4);
-  EXPECT_GT(stiff, 1e-2);
-  // Not achieved yet: the series element observed on the lagged velocity does not stabilise
-  // this loop (see docs/haptics.md); only printed.
-  (void)stiff_pc;
+    if (k >= n - 1000) r.late_err_m = std::max(r.late_err_m, std::abs(x - hip));
+    r.min_energy_J = std::min(r.min_energy_J, pc.energy());
+  }
+  r.late_energy_J = pc.energy();
+  return r;
+}
+
+}  // namespace
+
+TEST(Stability, StiffeningLegUnderAdmittanceControl) {
+  // GIVEN a quiet hip: without the PC a compliant leg settles and a stiffened one diverges; with
+  // it, both stiffened legs (50 and 200 kN/m) decay to rest.
+  const LegRun compliant = stiffening_leg(2.0e3, false, false);
+  const LegRun stiff = stiffening_leg(5.0e4, false, false);
+  const LegRun stiff_pc = stiffening_leg(5.0e4, true, false);
+  const LegRun stiffer_pc = stiffening_leg(2.0e5, true, false);
+  // GIVEN a swaying hip (a persistent excitation): without the PC the stiff leg diverges; with it
+  // the motion stays bounded near the hip (a PC limit cycle of about a millimetre: the damper
+  // switches in and out as the observed energy crosses zero).
+  const LegRun sway = stiffening_leg(5.0e4, false, true);
+  const LegRun sway_pc = stiffening_leg(5.0e4, true, true);
+  const LegRun sway_compliant_pc = stiffening_leg(2.0e3, true, true);
+  std::printf(
+      "stiffening leg, admittance, 5 ms lag, late |x - hip|: quiet hip %.1e m compliant, %.1e m at 50 kN/m; with PC "
+      "%.1e m at 50 kN/m (min E %.3f J), %.1e m at 200 kN/m (min E %.3f J); swaying hip %.1e m without PC, "
+      "%.1e m with (min E %.3f J), compliant with PC %.1e m\n",
+      compliant.late_err_m, stiff.late_err_m, stiff_pc.late_err_m, stiff_pc.min_energy_J, stiffer_pc.late_err_m,
+      stiffer_pc.min_energy_J, sway.late_err_m, sway_pc.late_err_m, sway_pc.min_energy_J, sway_compliant_pc.late_err_m);
+  EXPECT_LT(compliant.late_err_m, 1e-6);
+  EXPECT_GE(stiff.late_err_m, 1.0);  // left the workspace
+  EXPECT_GE(sway.late_err_m, 1.0);
+  EXPECT_LT(stiff_pc.late_err_m, 1e-6);
+  EXPECT_LT(stiffer_pc.late_err_m, 1e-6);
+  EXPECT_LT(sway_pc.late_err_m, 2e-3);
+  EXPECT_LT(sway_compliant_pc.late_err_m, 2e-3);
+  // The observed energy stays close to zero: the deficit is what the loop generates within one
+  // lag before the model's damping shows at the port (2.5 J is the 200 kN/m leg's 5 mm preload).
+  EXPECT_GE(stiff_pc.min_energy_J, -0.05);
+  EXPECT_GE(sway_pc.min_energy_J, -0.05);
+  EXPECT_GE(stiffer_pc.min_energy_J, -1.0);
+  EXPECT_GE(stiff_pc.late_energy_J, -0.01);
+  EXPECT_GE(sway_pc.late_energy_J, -0.01);
+  EXPECT_GT(stiff_pc.max_alpha, 0.0);  // the PC did act
+}
+
+// The H&R series element on the same loop: it acts through the lag too, so it cannot stabilise a
+// lagged admittance display (why admittance_damping exists); on a collocated port it is passive.
+TEST(Passivity, SeriesElementRestoresACollocatedAdmittancePort) {
+  PassivityDof d;
+  // The port gave 0.1 J back (force against motion for 10 ms): the series term must absorb the
+  // deficit within the next period, f * beta * f * dT = -E.
+  for (int k = 0; k < 10; ++k) (void)d.admittance(-100.0, 0.1, 0.1, 1e-3);
+  const double e = d.energy();
+  ASSERT_LT(e, 0.0);
+  const double v = d.admittance(-100.0, 0.1, 0.1, 1e-3);
+  const double e_before = d.energy();
+  EXPECT_NEAR(d.last_beta() * 100.0 * 100.0 * 1e-3, -e_before, 1e-9);
+  EXPECT_NEAR(v, 0.1 + d.last_beta() * -100.0, 1e-12);
 }
 
 // §1.4 item 6: the foot lands on a rigid floor while the VEM's contact sets (100 Hz) arrive

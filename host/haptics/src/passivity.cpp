@@ -40,6 +40,20 @@ double PassivityDof::admittance(double f_h, double v_cmd, double v_meas, double 
   return v;
 }
 
+double PassivityDof::admittance_damping(double f_h, double v_model, double v_meas, double dt) {
+  // The energy the port (model, position loop, lag) absorbed over the last period: v_meas is the
+  // platform's mean velocity over it (the pose difference over dT, as the DKP delivers it), and
+  // the user's force is continuous, hence its trapezoid.
+  if (primed_) energy_ += 0.5 * (f_h + f_prev_) * v_meas * dt;
+  alpha_ = 0.0;
+  const double v2 = v_model * v_model;
+  if (energy_ < 0.0) alpha_ = std::min(-energy_ / (dt * std::max(v2, cfg_.v2_floor)), cfg_.alpha_max);
+  primed_ = true;
+  f_prev_ = f_h;
+  v_prev_ = v_meas;
+  return alpha_;
+}
+
 Passivity6::Passivity6(PassivityConfig cfg)
     : d_{PassivityDof(cfg), PassivityDof(cfg), PassivityDof(cfg),
          PassivityDof(cfg), PassivityDof(cfg), PassivityDof(cfg)} {}

@@ -11,6 +11,15 @@
 //   admittance causality (f in, v out): a series element, v' = v + beta f_h,
 //     beta = -E / (dT f_h^2), capped at beta_max, with f^2 floored,
 // where f_h is the user's force on the platform (what the admittance consumes).
+// The series element keeps the port passive only where the corrected velocity reaches the port
+// within the period. On the platform the admittance's velocity becomes motion through the
+// position loop and the cables, a few ms late, and that lag is what makes a stiffening leg
+// active (seed Table 1). A series term acts through the same lag and raises the loop gain, so it
+// cannot remove that energy. Behind a lagging follower the PC is therefore a variable damper
+// inside the admittance model (admittance_damping): alpha = -E / (dT v_model^2) on the model's
+// own velocity, integrated implicitly. It lowers the admittance until the loop (leg stiffness k,
+// lag T) is stable, k T / (B + alpha) < pi / 2, so the cap alpha_max sets the stiffest leg it can
+// hold: k < pi alpha_max / (2 T) (630 kN/m at 2000 N·s/m and 5 ms).
 #include <array>
 
 #include "cdli/haptics/types.hpp"
@@ -33,6 +42,11 @@ class PassivityDof {
   // the platform's measured velocity (the energy is observed on what the user really got, so a
   // lag between command and motion is inside the observed port); returns the corrected command.
   double admittance(double f_h, double v_cmd, double v_meas, double dt);
+  // Admittance causality behind a lagging follower: the observed port is (f_h, v_meas), the
+  // user's force against the motion the user really got (v_meas: the platform's mean velocity
+  // over the last period, i.e. its displacement over dT); returns the damping (>= 0, capped at
+  // alpha_max) the admittance model adds to its own this period (see Admittance1).
+  double admittance_damping(double f_h, double v_model, double v_meas, double dt);
   [[nodiscard]] double energy() const { return energy_; }
   [[nodiscard]] double last_alpha() const { return alpha_; }
   [[nodiscard]] double last_beta() const { return beta_; }
@@ -49,6 +63,18 @@ class PassivityDof {
   double f_prev_{0.0};
   double v_prev_{0.0};
   bool primed_{false};
+};
+
+// A 1-DOF admittance display, M dv/dt + (B + alpha) v = f, integrated implicitly: a damping of
+// any size (the PC's alpha included) only slows the virtual velocity, never reverses it.
+struct Admittance1 {
+  double mass_kg{2.0};
+  double damping_N_s_m{5.0};
+  double v_m_s{0.0};
+  double step(double f_N, double alpha_N_s_m, double dt_s) {
+    v_m_s = (v_m_s + f_N / mass_kg * dt_s) / (1.0 + (damping_N_s_m + alpha_N_s_m) / mass_kg * dt_s);
+    return v_m_s;
+  }
 };
 
 // Six of them for one platform; the causality per DOF follows the control class (admittance
