@@ -27,6 +27,11 @@ target_compile_definitions(cdli-gait-replay PRIVATE
 cdli_host(cdli-gait-replay)
 
 add_subdirectory(mechanics)
+
+# The host controller: the 1 kHz cycle of both platforms and the reel links (before sim and sil).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt AND TARGET cdli_haptics AND TARGET cdli_mechanics)
+  add_subdirectory(control)
+endif()
 find_package(Threads REQUIRED)
 add_executable(cdli-workspace tools/cdli_workspace.cpp)
 target_link_libraries(cdli-workspace PRIVATE cdli_mechanics cdli_plot Threads::Threads)

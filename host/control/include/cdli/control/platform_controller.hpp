@@ -1,0 +1,203 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// The 1 kHz cycle of one platform, in the order of ARCHITECTURE.md "Data through one host
+// cycle": DKP from the 8 homed cable lengths (warm start, bounded iterations; a failure or a
+// branch jump holds the last good pose and raises a flag), twist by second-order differences
+// over the measured period, accelerations from the IMU (seed 2.3; the pose differences when the
+// IMU is invalid), the foot's haptic cycle (haptics::FootHaptics), weight (2) and inertia (1)
+// compensation -> h_c, limits (wrench magnitude, soft walls at the workspace box, velocity), and
+// the OTD (3) with tension bounds shrunk by a margin. An infeasible wrench is scaled toward the
+// weight compensation (the mechanics' policy: docs/mechanics.md) with a flag; a clipped
+// remainder is never sent. Allocation-free after construction, bounded, errors as values.
+//
+// Frames and signs are the mechanics' and the haptics': pose = F/T origin p and Q (G_PF -> G_g);
+// h_a the foot's action on the platform; h_r the object's reaction on the foot; h_o the
+// controller's cable wrench at the centre of mass (G_g); h_c = h_o - (h_wPF + h_iPF) what the
+// cables must produce, about the centre of mass (G_g), the OTD's right-hand side.
+#include <array>
+#include <cstdint>
+
+#include "cdli/haptics/contact_set.hpp"
+#include "cdli/haptics/foot_cycle.hpp"
+#include "cdli/mechanics/compensation.hpp"
+#include "cdli/mechanics/geometry.hpp"
+#include "cdli/mechanics/kinematics.hpp"
+#include "cdli/mechanics/otd.hpp"
+#include "cdli/protocol/protocol.hpp"
+
+namespace cdli::control {
+
+using mech::kCables;
+using mech::Mat3;
+using mech::Pose;
+using mech::Tensions;
+using mech::Vec3;
+using mech::Wrench;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+// One reel's decoded status as the cycle sees it.
+struct ReelInput {
+  double length_m{0.0};  // homed cable length (ReelStatus.length_m)
+  double tension_N{0.0};
+  double velocity_m_s{0.0};
+  protocol::ReelState state{protocol::ReelState::kBoot};
+  std::uint16_t faults{0};
+  bool valid{false};  // a status accepted recently enough (ReelLink age <= the limit)
+};
+
+struct PlatformInputs {
+  std::array<ReelInput, kCables> reels{};
+  Wrench ft_sensor{Wrench::Zero()};  // the F/T reading, sensor axes, about the sensor origin
+  bool ft_valid{false};
+  mech::ImuSample imu{};  // IMU axes; t_s on the cycle's clock
+  bool imu_valid{false};
+  const haptics::ContactSet* contact_set{nullptr};  // the newest set handed over this cycle, or none
+  Vec6 twist_d_G{Vec6::Zero()};                     // desired twist of the admittance DOFs (washout)
+  std::uint8_t equality_cables{0};                  // cables to hold at tau_min (interference)
+  double now_s{0.0};                                // monotonic, the contact sets' clock
+  double dt_s{1e-3};                                // the measured period
+};
+
+// Flags of one cycle (bits of PlatformOutputs::flags).
+enum Flag : std::uint32_t {
+  kFlagDkpFailed = 1U << 0U,        // not converged / bad input: the last good pose is held
+  kFlagDkpBranchJump = 1U << 1U,    // converged too far from the warm start: held
+  kFlagDkpInconsistent = 1U << 2U,  // converged, lengths disagree (offset, broken cable): used
+  kFlagReelStale = 1U << 3U,        // a reel's status is not fresh (its last length is used)
+  kFlagReelFault = 1U << 4U,        // a reel is latched (TIMEOUT/FAULT/ESTOP) or reports faults
+  kFlagFtInvalid = 1U << 5U,        // no fresh F/T reading: the last good one is used
+  kFlagFtRejected = 1U << 6U,       // a non-finite F/T reading: counted, not used
+  kFlagFtOverLimit = 1U << 7U,      // the measured wrench is beyond the limits: not rendered
+  kFlagImuInvalid = 1U << 8U,       // accelerations from the pose differences
+  kFlagContactRejected = 1U << 9U,  // a contact set with non-finite values or a bad count
+  kFlagWrenchLimited = 1U << 10U,   // h_o scaled down to the force/moment limit
+  kFlagSoftWall = 1U << 11U,        // a soft wall pushes back
+  kFlagOutOfWorkspace = 1U << 12U,  // beyond the workspace box (or tilt limit) itself
+  kFlagSpeedLimited = 1U << 13U,    // speed damping above the velocity limit
+  kFlagOtdScaled = 1U << 14U,       // infeasible: scaled toward the weight compensation
+  kFlagOtdInfeasible = 1U << 15U,   // even the weight is infeasible: last good tensions held
+  kFlagMotionWarmup = 1U << 16U,    // fewer than 3 poses since reset: no twist yet
+  kFlagBadDt = 1U << 17U,           // the measured period is not plausible: nominal used
+  kFlagHolding = 1U << 18U,         // the safety hold overrides the haptic law
+};
+
+struct LimitsConfig {
+  double max_force_N{3000.0};  // |force of h_o|
+  double max_moment_Nm{400.0};
+  double wall_width_m{0.05};  // soft walls start this far inside the workspace box
+  double wall_stiffness_N_m{2.0e4};
+  double wall_damping_N_s_m{400.0};  // on the outward velocity inside the wall
+  double wall_width_rad{0.05};       // and this far inside the tilt limit
+  double wall_stiffness_Nm_rad{2.0e3};
+  double max_speed_m_s{2.0};
+  double speed_damping_N_s_m{500.0};  // on the speed above the limit
+  double max_ang_speed_rad_s{8.0};
+  double ang_speed_damping_Nm_s_rad{10.0};
+  double ft_max_force_N{2500.0};  // a measured wrench beyond these is not rendered (a spike)
+  double ft_max_moment_Nm{300.0};
+};
+
+struct PlatformControllerConfig {
+  haptics::FootCycleConfig haptics{};
+  mech::DkpOptions dkp{};
+  LimitsConfig limits{};
+  double otd_margin_N{5.0};  // the OTD works in [tau_min + margin, tau_max - margin]
+  double nominal_dt_s{1e-3};
+  double max_dt_s{0.05};        // a longer measured period is not plausible
+  bool imu_acceleration{true};  // false: accelerations from the pose differences
+  // The safety hold (a controlled stop): a PD on the pose at the moment the hold began, in every
+  // DOF (admittance), replacing h_o after a blend of hold_blend_s.
+  double hold_kp_N_m{3.0e4};
+  double hold_kd_N_s_m{600.0};
+  double hold_kp_Nm_rad{1.2e3};
+  double hold_kd_Nm_s_rad{15.0};
+  double hold_blend_s{0.02};
+};
+
+struct PlatformOutputs {
+  Tensions tau_N{Tensions::Zero()};  // setpoints, each in [tau_min, tau_max]
+  bool tau_fresh{false};             // false: tau_N repeats the last good solution (OTD infeasible, or none yet)
+  Pose pose{};
+  Vec6 twist_G{Vec6::Zero()};          // [v of the F/T origin; omega], G_g
+  Vec6 accel_G{Vec6::Zero()};          // [a of the F/T origin; omega dot], G_g
+  Wrench h_a_PF{Wrench::Zero()};       // the F/T reading in G_PF at the F/T origin (as rendered)
+  Wrench h_a_G{Wrench::Zero()};        // the same in G_g
+  Wrench h_r_G{Wrench::Zero()};        // HDR reaction on the foot, G_g, at the F/T origin
+  Wrench h_o_cm_G{Wrench::Zero()};     // the controller's cable wrench after the limits
+  Wrench h_c_cm_G{Wrench::Zero()};     // what the OTD was asked for
+  Wrench h_used_cm_G{Wrench::Zero()};  // what it produced (h_c unless scaled)
+  haptics::ClassVector classes{};      // control class per DOF of the contact frame
+  int contact_case{0};
+  haptics::VemState vem{haptics::VemState::kWaiting};
+  bool vem_event{false};  // the VEM watchdog raised its event this cycle
+  double load_N{0.0};     // the foot's normal load (-f_z of h_a in G_PF)
+  mech::OtdStatus otd_status{mech::OtdStatus::BadInput};
+  double otd_margin_N{0.0};
+  double otd_scale{1.0};
+  mech::DkpStatus dkp_status{mech::DkpStatus::BadInput};
+  double dkp_residual_max_m{0.0};
+  int dkp_iterations{0};
+  std::uint32_t flags{0};
+};
+
+struct PlatformCounters {
+  std::uint64_t cycles{0};
+  std::uint64_t dkp_failures{0};  // failed or branch jump (pose held)
+  std::uint64_t ft_rejected{0};
+  std::uint64_t ft_over_limit{0};
+  std::uint64_t contact_rejected{0};
+  std::uint64_t otd_scaled{0};
+  std::uint64_t otd_infeasible{0};
+  std::uint32_t dkp_fail_run{0};        // consecutive cycles with the pose held
+  std::uint32_t otd_infeasible_run{0};  // consecutive cycles without a fresh solution
+};
+
+class PlatformController {
+ public:
+  // `platform` is 0 (left) or 1 (right): the index into machine.platform and the haptics foot.
+  PlatformController(const mech::Machine& machine, int platform, const PlatformControllerConfig& cfg = {});
+
+  // The pose is known (homing fixture, or a cold DKP): warm start, estimators and haptics reset.
+  void reset(const Pose& pose);
+  const PlatformOutputs& step(const PlatformInputs& in);
+
+  // The safety hold: while on, h_o is a PD toward the pose at the moment it was switched on.
+  void set_hold(bool on);
+  [[nodiscard]] bool holding() const { return hold_; }
+
+  [[nodiscard]] const PlatformOutputs& output() const { return out_; }
+  [[nodiscard]] const PlatformCounters& counters() const { return counters_; }
+  [[nodiscard]] const mech::Kinematics& kinematics() const { return kin_; }
+  [[nodiscard]] const haptics::FootHaptics& haptics() const { return foot_; }
+  haptics::FootHaptics& haptics() { return foot_; }
+  [[nodiscard]] const mech::PlatformModel& model() const { return pm_; }
+  // The weight compensation at the current pose: the OTD's scaling reference.
+  [[nodiscard]] Wrench weight_hold_cm() const;
+
+ private:
+  void limits(const Vec6& twist, Wrench& h_o);
+
+  std::uint8_t index_;
+  mech::PlatformModel pm_;
+  double tau_min_N_;
+  double tau_max_N_;
+  PlatformControllerConfig cfg_;
+  haptics::FootHaptics foot_;
+  mech::MotionEstimator motion_{};
+  mech::ImuEstimator imu_est_{};
+  mech::Kinematics kin_{};
+  Pose last_good_{};
+  Wrench last_h_a_PF_{Wrench::Zero()};
+  Tensions last_tau_N_{Tensions::Zero()};
+  bool have_tau_{false};
+  bool hold_{false};
+  double hold_t_s_{0.0};
+  Pose hold_pose_{};
+  Wrench hold_from_{Wrench::Zero()};
+  Wrench last_h_o_{Wrench::Zero()};
+  PlatformOutputs out_{};
+  PlatformCounters counters_{};
+};
+
+}  // namespace cdli::control
