@@ -16,10 +16,15 @@
 //    moves back with the belt, so the origin moves with it at the belt speed, configured or
 //    estimated per stance from the last part of the stance where the CoP rests under the
 //    forefoot;
-//  - where the vertical force is below `cop_min_force_N`, the CoP is meaningless: the last good
-//    CoP in the foot frame is held (the first good one before it appears);
+//  - where the vertical force is below `cop_min_force_N`, the CoP is meaningless (real files hold
+//    large junk values there): the last good CoP in the foot frame is held (the first good one
+//    before it appears). A CoP farther than `cop_outlier_m` from its stance's median CoP is junk
+//    too, whatever the force, so a junk value never reaches the moment r x F;
 //  - scaling: forces and moments by target/subject mass (geometry unchanged);
-//  - resampling: a box filter one output period wide, then sampling at `rate_hz`.
+//  - resampling: a box filter one output period wide, then sampling at `rate_hz`; where the box
+//    holds no input sample (a file slower than rate_hz) the two neighbours are interpolated.
+// Columns: given (FootColumns), read from a column map file (load_column_map), or detected among
+// the common OpenSim schemes (detect_columns). docs/gait.md has the format and every option.
 #include <array>
 #include <optional>
 #include <string>
@@ -30,11 +35,19 @@
 namespace cdli::haptics::gait {
 
 struct MotTable {
+  std::string source;  // the file name, for messages
   std::vector<std::string> names;
   std::vector<std::vector<double>> columns;  // columns[c][row]
+  std::vector<int> line_of_row;              // the file line of each data row
   int header_rows{-1};                       // nRows= from the header, -1 if absent
   bool in_degrees{false};
+  // A subject mass header key (mass, mass_kg, subject_mass, subject_mass_kg, body_mass,
+  // body_mass_kg; case-insensitive), when the file has one.
+  std::optional<double> header_mass_kg;
   [[nodiscard]] int find(const std::string& name) const;
+  [[nodiscard]] int find_nocase(const std::string& name) const;
+  // "name:line" of data row `row` (0-based), for messages.
+  [[nodiscard]] std::string where(std::size_t row) const;
   [[nodiscard]] std::size_t rows() const { return columns.empty() ? 0 : columns[0].size(); }
 };
 
@@ -53,12 +66,30 @@ struct FootColumns {
 FootColumns right_foot_columns();
 FootColumns left_foot_columns();
 
+// Both feet's columns ([0] left, [1] right) among the common OpenSim schemes (case-insensitive):
+//   ground_force_vx / 1_ground_force_vx (right / left, this file's; ground_torque_x, 1_...),
+//   r_ground_force_vx / l_ground_force_vx (also R_, L_, right_, left_),
+//   ground_force_r_vx / ground_force_l_vx (ground_torque_r_x),
+//   calcn_r_force_vx / calcn_l_force_vx (calcn_r_force_px, calcn_r_torque_x).
+// The first scheme whose 19 columns are all present wins. None: nullopt and an error that lists
+// the columns found.
+std::optional<std::array<FootColumns, 2>> detect_columns(const MotTable& table, std::string& error);
+
+// A column map: one `key = value` per line, '#' comments, keys time, left.force, left.cop,
+// left.torque, right.force, right.cop, right.torque (three column names each). Errors name the
+// line. Keys not given keep this file's defaults.
+std::optional<std::array<FootColumns, 2>> parse_column_map(const std::string& text, const std::string& name,
+                                                           std::string& error);
+std::optional<std::array<FootColumns, 2>> load_column_map(const std::string& path, std::string& error);
+
 struct GaitConfig {
-  double subject_mass_kg{72.6};
+  double subject_mass_kg{72.6};  // the recorded subject (this file's), unless the header says
+  bool use_header_mass{true};    // a header mass key wins over subject_mass_kg
   double target_mass_kg{67.0};
   double rate_hz{100.0};
   double cop_min_force_N{20.0};          // on the file's (unscaled) vertical force
   double stance_force_N{20.0};           // on the scaled vertical force
+  double cop_outlier_m{0.5};             // CoP farther from its stance's median: junk, held
   std::optional<double> belt_speed_m_s;  // nullopt: estimate per stance; 0 for overground data
   double belt_window{0.2};               // last fraction of the stance used for the estimate
   // file frame -> G_PF (the y-up to z-up rotation above).
@@ -86,8 +117,11 @@ struct Gait {
   std::vector<GaitSample> samples;
   std::vector<Stance> stances;
   double scale{1.0};
+  double subject_mass_kg{0.0};  // the mass the scale was taken from
+  int cop_rejected{0};          // samples whose CoP was held (low force or outlier) in stance
 };
 
+// Errors name the file and line (time not increasing) or list the columns found (a missing one).
 std::optional<Gait> convert(const MotTable& table, const FootColumns& cols, const GaitConfig& cfg, std::string& error);
 
 }  // namespace cdli::haptics::gait

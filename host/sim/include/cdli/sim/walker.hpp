@@ -1,0 +1,151 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// The simulated person on the machine. Each foot is bound to its platform (the foot pose IS the
+// platform's G_PF pose) and acts on it with a wrench in G_g about the F/T origin, the input of
+// MachinePlant::set_foot_wrench. Phase timing comes from the GaitSource (looped).
+//
+//  - Swing: a trajectory in the lab from the lift-off pose to a landing target ahead of the
+//    hip: lift to `clearance_m` above the higher of lift-off and landing ground (first 35 % of
+//    the swing), advance (15-85 %, minimum jerk), land (last 35 %) with zero velocity; the
+//    orientation turns from the lift-off one to level. Landing x = hip_x + v * stance / 2 (so
+//    that a stance carried back at the gait speed v ends as far behind the hip), landing z = the
+//    terrain height at the landing point in the world mapped into the lab. A leg impedance
+//    (stiffness and damping per axis, rotational too) tracks it: the wrench is that impedance's
+//    force on the platform, K (x_d - x) + D (v_d - v), so a transparent platform follows with a
+//    small force.
+//  - Stance: the gait's h_a_PF, scaled by `wrench_scale`, rotated to G_g by the platform's Q.
+//    The foot moves with the platform horizontally (the washout carries it back). Support rule:
+//    the expected ground is the terrain under the foot; while the platform is less than
+//    `sink_start_m` below it the wrench is the gait's; deeper, the vertical force blends
+//    linearly into a leg impedance toward the expected ground (K_s e - D_s v_z, pulling up), fully
+//    at `sink_full_m`: a foot with nothing under it slows down and is held near the ground
+//    instead of pushing the platform to the floor. A soft floor sinking less than sink_start_m
+//    is not affected.
+//  - Transitions (heel strike, lift-off): over `transition_s` the wrench blends (smoothstep) from
+//    the old phase's law to the new one's; the gait wrench is zero at both ends of a stance.
+//  - Start: the stance gait wrench ramps in over `start_ramp_s`.
+//  - Bad input (a non-finite or non-rotation pose, twist, time, dt, transform or terrain value):
+//    that foot's wrench is zero, the phase state is held, `bad_input` is set and counted.
+// step() allocates nothing (the TerrainHeight is only called).
+#include <Eigen/Geometry>
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <limits>
+
+#include "cdli/mechanics/geometry.hpp"
+#include "cdli/mechanics/types.hpp"
+#include "cdli/sim/gait_source.hpp"
+
+namespace cdli::sim {
+
+// The terrain of the virtual world: ground height (m, world z) at a world (x, y).
+using TerrainHeight = std::function<double(double x_world_m, double y_world_m)>;
+
+struct PlatformKinematics {
+  mech::Pose pose;                     // G_PF in G_g (the foot's pose)
+  mech::Vec3 v_G{mech::Vec3::Zero()};  // velocity of the F/T origin, G_g
+  mech::Vec3 w_G{mech::Vec3::Zero()};  // angular velocity, G_g
+};
+
+struct WalkerConfig {
+  // The hip, fixed in the lab (x, y; z is not used: heights come from the terrain).
+  mech::Vec3 hip_G{0.0, 0.0, 0.95};
+  std::array<double, 2> foot_y_G{0.10, -0.10};  // lateral line of each foot in the lab [left, right]
+  double clearance_m{0.10};
+  double landing_offset_m{0.0};  // added to the landing x
+  // Swing leg impedance (about the F/T origin, G_g axes).
+  mech::Vec3 swing_K_N_m{3000.0, 3000.0, 3000.0};
+  mech::Vec3 swing_D_N_s_m{150.0, 150.0, 150.0};
+  mech::Vec3 swing_K_Nm_rad{60.0, 60.0, 60.0};
+  mech::Vec3 swing_D_Nm_s_rad{2.0, 2.0, 2.0};
+  // Stance support rule.
+  double stance_K_N_m{5000.0};
+  double stance_D_N_s_m{300.0};
+  double sink_start_m{0.05};
+  double sink_full_m{0.15};
+  double transition_s{0.03};
+  double start_ramp_s{0.5};
+  double wrench_scale{1.0};
+  // Loop time of the gait at t_s = 0; NaN: the gait's double_support_start_s().
+  double start_loop_s{std::numeric_limits<double>::quiet_NaN()};
+
+  // Hip at the centre of the platforms' common workspace, feet on lines +-max(hip half width,
+  // half the platforms' minimum centre distance), so the two bounding boxes keep their gap.
+  static WalkerConfig from_machine(const mech::Machine& m);
+};
+
+struct FootOutput {
+  mech::Wrench wrench_G{mech::Wrench::Zero()};       // to MachinePlant::set_foot_wrench
+  mech::Wrench gait_wrench_G{mech::Wrench::Zero()};  // the gait's h_a in G_g (zero in swing)
+  bool stance{false};
+  double phase_since_s{0.0};
+  double phase_duration_s{0.0};
+  mech::Pose desired;                          // desired foot pose (stance: x, y of the platform)
+  mech::Vec3 v_desired_G{mech::Vec3::Zero()};  // desired twist
+  mech::Vec3 w_desired_G{mech::Vec3::Zero()};
+  double ground_z_G{0.0};    // expected ground under the foot (stance) or at the landing (swing), lab
+  double support{1.0};       // stance: 1 = the gait wrench, 0 = the support impedance only
+  bool terrain_held{false};  // the terrain gave no finite height: the last good one is used
+  bool bad_input{false};     // this foot's kinematics were rejected: zero wrench, state held
+};
+
+struct WalkerOutput {
+  std::array<FootOutput, 2> foot{};
+  mech::Vec3 hip_world{mech::Vec3::Zero()};  // the avatar: world_from_lab * hip
+  double intended_advance_m{0.0};            // the gait's own advance, speed * t
+  double loop_s{0.0};                        // gait loop time
+  bool bad_input{false};
+};
+
+class Walker {
+ public:
+  Walker(const WalkerConfig& cfg, GaitSource gait);
+
+  // One control step at time t_s (monotonic). `platforms` [0] left, [1] right.
+  WalkerOutput step(double t_s, const std::array<PlatformKinematics, 2>& platforms,
+                    const Eigen::Isometry3d& world_from_lab, const TerrainHeight& terrain, double dt_s);
+
+  void reset();
+  [[nodiscard]] const GaitSource& gait() const { return gait_; }
+  [[nodiscard]] const WalkerConfig& config() const { return cfg_; }
+  [[nodiscard]] std::uint64_t rejected_inputs() const { return rejected_; }
+
+  // The leg impedance wrench of a pose and twist error (exposed for tests): force
+  // K (p_d - p) + D (v_d - v), moment K_r log(Q_d Q^T) + D_r (w_d - w), G_g axes.
+  [[nodiscard]] static mech::Wrench impedance(const mech::Vec3& K, const mech::Vec3& D, const mech::Vec3& Kr,
+                                              const mech::Vec3& Dr, const mech::Pose& desired, const mech::Vec3& v_d,
+                                              const mech::Vec3& w_d, const PlatformKinematics& actual);
+
+ private:
+  struct Swing {
+    bool valid{false};
+    double t0_s{0.0};
+    double t1_s{0.0};
+    mech::Pose start;
+    mech::Vec3 target{mech::Vec3::Zero()};
+    double apex_z{0.0};
+  };
+  struct FootState {
+    bool initialised{false};
+    bool stance{false};
+    double switch_t_s{-1e9};  // time of the last phase change
+    Swing swing;
+    double last_ground_z{0.0};
+  };
+  static bool ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& terrain, double x, double y,
+                           double z_guess, double& z_out);
+  static void swing_reference(const Swing& sw, double t_s, mech::Pose& p_d, mech::Vec3& v_d, mech::Vec3& w_d);
+
+  WalkerConfig cfg_;
+  GaitSource gait_;
+  std::array<FootState, 2> st_{};
+  std::uint64_t rejected_{0};
+  bool have_wfl_{false};
+  double wfl_t_s_{0.0};
+  mech::Vec3 wfl_prev_{mech::Vec3::Zero()};
+  mech::Vec3 belt_world_{mech::Vec3::Zero()};  // filtered velocity of world_from_lab's translation
+};
+
+}  // namespace cdli::sim

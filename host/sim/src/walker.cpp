@@ -1,0 +1,279 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cdli/sim/walker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+namespace cdli::sim {
+
+using mech::Mat3;
+using mech::Pose;
+using mech::Vec3;
+using mech::Wrench;
+
+namespace {
+
+// Minimum jerk 10 s^3 - 15 s^4 + 6 s^5 and its derivative, s clamped to [0, 1].
+double mj(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+}
+double mj_d(double s) {
+  if (s <= 0.0 || s >= 1.0) return 0.0;
+  return 30.0 * s * s * (1.0 - s) * (1.0 - s);
+}
+double smoothstep(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * (3.0 - 2.0 * s);
+}
+
+bool finite(const Vec3& v) {
+  return v.allFinite();
+}
+
+bool valid(const PlatformKinematics& k) {
+  if (!finite(k.pose.p) || !k.pose.Q.allFinite() || !finite(k.v_G) || !finite(k.w_G)) return false;
+  return (k.pose.Q.transpose() * k.pose.Q - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-3 &&
+         k.pose.Q.determinant() > 0.0;
+}
+
+// Phases of the swing (fractions of its duration): rise to the apex, advance, descend.
+constexpr double kRiseEnd = 0.35;
+constexpr double kDescendStart = 0.65;
+constexpr double kAdvanceStart = 0.15;
+constexpr double kAdvanceEnd = 0.85;
+// Landing height re-planned with the latest terrain until this fraction, then frozen.
+constexpr double kReplanUntil = 0.5;
+constexpr double kReplanRate_m_s = 1.0;  // the planned landing height moves at most this fast
+constexpr double kMinSwing_s = 0.15;     // a swing entered with less left holds its pose
+constexpr double kBeltFilter_s = 0.1;
+
+}  // namespace
+
+WalkerConfig WalkerConfig::from_machine(const mech::Machine& m) {
+  WalkerConfig c;
+  const mech::Aabb& ws0 = m.platform[0].ws;
+  const mech::Aabb& ws1 = m.platform[1].ws;
+  const Vec3 lo = ws0.lo.cwiseMax(ws1.lo);
+  const Vec3 hi = ws0.hi.cwiseMin(ws1.hi);
+  const Vec3 centre = 0.5 * (lo + hi);
+  c.hip_G = Vec3(centre.x(), centre.y(), lo.z() + m.walker.hip_height_m);
+  double half_w = 0.0;
+  for (const auto& p : m.platform) {
+    const mech::Aabb b = p.bounds_PF();
+    half_w = std::max({half_w, -b.lo.y(), b.hi.y()});
+  }
+  // Half the least centre distance that keeps the gap, plus 1 cm for the platforms' sway.
+  const double line = std::max(m.walker.hip_half_width_m, half_w + 0.5 * m.min_platform_gap_m + 0.01);
+  for (std::size_t k = 0; k < 2; ++k) c.foot_y_G[k] = centre.y() + m.platform[k].side * line;
+  return c;
+}
+
+Walker::Walker(const WalkerConfig& cfg, GaitSource gait) : cfg_(cfg), gait_(std::move(gait)) {
+  if (!std::isfinite(cfg_.start_loop_s)) cfg_.start_loop_s = gait_.double_support_start_s();
+}
+
+void Walker::reset() {
+  st_ = {};
+  rejected_ = 0;
+  have_wfl_ = false;
+  belt_world_ = Vec3::Zero();
+}
+
+Wrench Walker::impedance(const Vec3& K, const Vec3& D, const Vec3& Kr, const Vec3& Dr, const Pose& desired,
+                         const Vec3& v_d, const Vec3& w_d, const PlatformKinematics& actual) {
+  Wrench w;
+  w.head<3>() = K.cwiseProduct(desired.p - actual.pose.p) + D.cwiseProduct(v_d - actual.v_G);
+  const Vec3 rot_err = mech::rotvec_log(desired.Q * actual.pose.Q.transpose());
+  w.tail<3>() = Kr.cwiseProduct(rot_err) + Dr.cwiseProduct(w_d - actual.w_G);
+  return w;
+}
+
+// The lab height of the terrain under lab (x, y): solves z in (world_from_lab (x, y, z)).z =
+// terrain(world x, y); exact in one pass for a yaw-only transform, a second pass for a tilt.
+bool Walker::ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& terrain, double x, double y,
+                          double z_guess, double& z_out) {
+  const Mat3 R = wfl.linear();
+  if (!(R(2, 2) > 0.5)) return false;
+  double z = z_guess;
+  for (int pass = 0; pass < 2; ++pass) {
+    const Vec3 w = wfl * Vec3(x, y, z);
+    const double h = terrain(w.x(), w.y());
+    if (!std::isfinite(h)) return false;
+    z = (h - wfl.translation().z() - R(2, 0) * x - R(2, 1) * y) / R(2, 2);
+  }
+  if (!std::isfinite(z)) return false;
+  z_out = z;
+  return true;
+}
+
+void Walker::swing_reference(const Swing& sw, double t_s, Pose& p_d, Vec3& v_d, Vec3& w_d) {
+  const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
+  const double s = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
+  const double sh = (s - kAdvanceStart) / (kAdvanceEnd - kAdvanceStart);
+  const double a = mj(sh);
+  const double a_d = mj_d(sh) / ((kAdvanceEnd - kAdvanceStart) * T);
+  const Vec3 d = sw.target - sw.start.p;
+  p_d.p.head<2>() = sw.start.p.head<2>() + a * d.head<2>();
+  v_d.head<2>() = a_d * d.head<2>();
+  const double z0 = sw.start.p.z();
+  if (s < kRiseEnd) {
+    const double r = s / kRiseEnd;
+    p_d.p.z() = z0 + (sw.apex_z - z0) * mj(r);
+    v_d.z() = (sw.apex_z - z0) * mj_d(r) / (kRiseEnd * T);
+  } else if (s < kDescendStart) {
+    p_d.p.z() = sw.apex_z;
+    v_d.z() = 0.0;
+  } else {
+    const double r = (s - kDescendStart) / (1.0 - kDescendStart);
+    p_d.p.z() = sw.apex_z + (sw.target.z() - sw.apex_z) * mj(r);
+    v_d.z() = (sw.target.z() - sw.apex_z) * mj_d(r) / ((1.0 - kDescendStart) * T);
+  }
+  // Orientation: from the lift-off one to level, Q = Q0 exp(a w), world rate Q0 w a_d.
+  const Vec3 rv = mech::rotvec_log(sw.start.Q.transpose());
+  p_d.Q = sw.start.Q * mech::rotvec_exp(a * rv);
+  w_d = sw.start.Q * rv * a_d;
+}
+
+WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& platforms,
+                          const Eigen::Isometry3d& world_from_lab, const TerrainHeight& terrain, double dt_s) {
+  WalkerOutput out;
+  const bool global_bad = !std::isfinite(t_s) || !std::isfinite(dt_s) || !(dt_s > 0.0) ||
+                          !world_from_lab.matrix().allFinite() || !(world_from_lab.linear()(2, 2) > 0.5) ||
+                          !static_cast<bool>(terrain);
+  out.intended_advance_m = std::isfinite(t_s) ? gait_.speed_m_s() * t_s : 0.0;
+  const double T = gait_.period_s();
+  const double u = std::isfinite(t_s) ? cfg_.start_loop_s + t_s : cfg_.start_loop_s;
+  out.loop_s = std::fmod(std::fmod(u, T) + T, T);
+  if (global_bad) {
+    out.bad_input = true;
+    for (auto& f : out.foot) f.bad_input = true;
+    ++rejected_;
+    return out;
+  }
+  out.hip_world = world_from_lab * cfg_.hip_G;
+  // The avatar's velocity in the world (the belt), for predicting where a swing lands.
+  if (have_wfl_ && t_s > wfl_t_s_) {
+    const Vec3 v = (world_from_lab.translation() - wfl_prev_) / (t_s - wfl_t_s_);
+    const double a = std::min(1.0, (t_s - wfl_t_s_) / kBeltFilter_s);
+    belt_world_ += a * (v - belt_world_);
+  }
+  wfl_prev_ = world_from_lab.translation();
+  wfl_t_s_ = t_s;
+  have_wfl_ = true;
+
+  const double ramp = cfg_.start_ramp_s > 0.0 ? smoothstep(t_s / cfg_.start_ramp_s) : 1.0;
+  const Mat3 R_lab_from_world = world_from_lab.linear().transpose();
+  bool any_bad = false;
+  for (std::size_t k = 0; k < 2; ++k) {
+    const int foot = static_cast<int>(k);
+    FootOutput& fo = out.foot[k];
+    const PlatformKinematics& pk = platforms[k];
+    if (!valid(pk)) {
+      fo.bad_input = true;
+      any_bad = true;
+      continue;
+    }
+    FootState& fs = st_[k];
+    const GaitPhase ph = gait_.phase(foot, u);
+    fo.stance = ph.stance;
+    fo.phase_since_s = ph.since_s;
+    fo.phase_duration_s = ph.duration_s;
+    const double remaining = ph.duration_s - ph.since_s;
+    // Expected ground under the foot.
+    double ground = fs.last_ground_z;
+    if (ground_lab_z(world_from_lab, terrain, pk.pose.p.x(), pk.pose.p.y(), pk.pose.p.z(), ground)) {
+      fs.last_ground_z = ground;
+    } else {
+      ground = fs.initialised ? fs.last_ground_z : pk.pose.p.z();
+      fo.terrain_held = true;
+    }
+    // Landing target in the lab and its ground, the world point predicted at touch-down.
+    const Vec3 target_xy(cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m,
+                         cfg_.foot_y_G[k], 0.0);
+    auto landing_z = [&](double t_left_s, double fallback) {
+      const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
+      double z = fallback;
+      if (!ground_lab_z(world_from_lab, terrain, target_xy.x() + shift.x(), target_xy.y() + shift.y(), fallback, z)) {
+        fo.terrain_held = true;
+        return fallback;
+      }
+      return z;
+    };
+    if (!fs.initialised || ph.stance != fs.stance) {
+      fs.switch_t_s = fs.initialised ? t_s : -1e9;
+      fs.stance = ph.stance;
+      fs.initialised = true;
+      if (!ph.stance) {
+        Swing& sw = fs.swing;
+        sw.t0_s = t_s;
+        sw.t1_s = t_s + remaining;
+        sw.start = pk.pose;
+        if (remaining >= kMinSwing_s) {
+          sw.target = Vec3(target_xy.x(), target_xy.y(), landing_z(remaining, ground));
+        } else {
+          sw.target = pk.pose.p;  // too late to step: hold
+        }
+        sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + (remaining >= kMinSwing_s ? cfg_.clearance_m : 0.0);
+        sw.valid = true;
+      }
+    }
+    // Re-plan the landing height with the newest terrain during the first half of the swing.
+    if (!ph.stance && fs.swing.valid && remaining >= 0.0 &&
+        (t_s - fs.swing.t0_s) < kReplanUntil * (fs.swing.t1_s - fs.swing.t0_s) &&
+        fs.swing.t1_s - fs.swing.t0_s >= kMinSwing_s) {
+      Swing& sw = fs.swing;
+      const double z_new = landing_z(remaining, sw.target.z());
+      const double step = kReplanRate_m_s * dt_s;
+      sw.target.z() += std::clamp(z_new - sw.target.z(), -step, step);
+      sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + cfg_.clearance_m;
+    }
+    // The stance law: the gait wrench, blended into the support impedance when sinking.
+    const Wrench h_PF = gait_.h_a_PF(foot, u);
+    Wrench gait_G;
+    gait_G.head<3>() = pk.pose.Q * h_PF.head<3>();
+    gait_G.tail<3>() = pk.pose.Q * h_PF.tail<3>();
+    gait_G *= cfg_.wrench_scale * ramp;
+    const double sink = ground - pk.pose.p.z();
+    const double span = std::max(cfg_.sink_full_m - cfg_.sink_start_m, 1e-6);
+    const double support = std::clamp(1.0 - (sink - cfg_.sink_start_m) / span, 0.0, 1.0);
+    Wrench stance_law = support * gait_G;
+    stance_law(2) += (1.0 - support) * (cfg_.stance_K_N_m * sink - cfg_.stance_D_N_s_m * pk.v_G.z());
+    // The swing law: the leg impedance on the swing reference.
+    Wrench swing_law = Wrench::Zero();
+    Pose p_d = pk.pose;
+    Vec3 v_d = Vec3::Zero();
+    Vec3 w_d = Vec3::Zero();
+    if (fs.swing.valid) {
+      swing_reference(fs.swing, t_s, p_d, v_d, w_d);
+      swing_law = impedance(cfg_.swing_K_N_m, cfg_.swing_D_N_s_m, cfg_.swing_K_Nm_rad, cfg_.swing_D_Nm_s_rad, p_d, v_d,
+                            w_d, pk);
+    }
+    const Wrench& now_law = ph.stance ? stance_law : swing_law;
+    const Wrench& old_law = ph.stance ? swing_law : stance_law;
+    const double b = cfg_.transition_s > 0.0 ? smoothstep((t_s - fs.switch_t_s) / cfg_.transition_s) : 1.0;
+    fo.wrench_G = b * now_law + (1.0 - b) * old_law;
+    fo.gait_wrench_G = ph.stance ? gait_G : Wrench::Zero();
+    fo.support = ph.stance ? support : 1.0;
+    if (ph.stance) {
+      fo.desired.p = Vec3(pk.pose.p.x(), pk.pose.p.y(), ground);
+      fo.desired.Q = pk.pose.Q;
+      fo.v_desired_G = Vec3(pk.v_G.x(), pk.v_G.y(), 0.0);
+      fo.w_desired_G = Vec3::Zero();
+      fo.ground_z_G = ground;
+    } else {
+      fo.desired = p_d;
+      fo.v_desired_G = v_d;
+      fo.w_desired_G = w_d;
+      fo.ground_z_G = fs.swing.target.z();
+    }
+  }
+  if (any_bad) {
+    out.bad_input = true;
+    ++rejected_;
+  }
+  return out;
+}
+
+}  // namespace cdli::sim
