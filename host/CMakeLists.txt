@@ -45,3 +45,8 @@ find_package(nlohmann_json REQUIRED)
 add_executable(cdli-otd tools/cdli_otd.cpp)
 target_link_libraries(cdli-otd PRIVATE cdli_mechanics nlohmann_json::nlohmann_json)
 cdli_host(cdli-otd)
+
+# The lockstep SIL (issue 7 section 4); after sim, on top of every host library.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sil/CMakeLists.txt AND TARGET cdli_sim)
+  add_subdirectory(sil)
+endif()

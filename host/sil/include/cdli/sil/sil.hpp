@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// The lockstep SIL of the whole machine: the MachinePlant (2 platforms x 8 reels, 10 kHz), 16
+// real firmware cores (fw::ReelController, each on a SIL HAL bound to its plant reel), the
+// shipped bus layout (2 in-memory buses per platform, 4 reels each, the F/T node on the first
+// and the IMU node on the second), a host on each bus, and the fault injections.
+//
+// One call of step_ms() is one host period (1 ms), in this order:
+//   for each plant step (plant_step_s, 10 per ms by default):
+//     the simulated clock advances; every firmware core whose control period is due polls
+//     (reads its ADC and encoder, handles the frames in its CAN ring, runs its tasks, sends its
+//     status); the currents it commanded go to the plant; delayed frames due now are released;
+//     the foot wrench is applied and the plant steps;
+//   then the sensor nodes send the F/T and IMU samples, and the host cycle runs: it reads every
+//   bus, computes the setpoints and sends one broadcast per bus.
+// The in-memory bus delivers a frame into every other port's ring when send() returns and
+// everything runs on one thread in a fixed order, so the same seed gives the same bits.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cdli/mechanics/geometry.hpp"
+#include "cdli/sil/faults.hpp"
+#include "cdli/sim/machine_plant.hpp"
+
+namespace cdli::fw {
+class ReelController;
+}
+
+namespace cdli::sil {
+
+inline constexpr int kPlatforms = 2;
+inline constexpr int kReels = 16;
+inline constexpr int kBuses = 4;
+
+struct SilConfig {
+  std::string machine_file;  // empty: the shipped host/config/cdli.yaml
+  double duration_s{5.0};
+  std::uint64_t seed{1U};
+  std::uint32_t fw_period_us{200U};  // the firmware's control period (the MCU's 5 kHz)
+  double plant_step_s{1.0e-4};
+  bool sensor_noise{true};
+  // A constant foot wrench per platform, in G_g about the F/T origin (the load of the static
+  // tests; the walker replaces it when it runs), applied from foot_wrench_from_s on.
+  std::array<mech::Wrench, 2> foot_wrench_G{mech::Wrench::Zero(), mech::Wrench::Zero()};
+  double foot_wrench_from_s{0.1};
+  std::vector<FaultSpec> faults;
+  // Record the traces (for the report's plots) every `trace_every_ms` host cycles; 0: none.
+  int trace_every_ms{0};
+};
+
+struct CableStats {
+  double min_N{1e300};
+  double max_N{-1e300};
+  double below_min_s{0.0};  // time below tau_min while the machine was running
+  double slack_s{0.0};      // time at zero tension (stretch <= 0)
+  double above_max_s{0.0};
+  double err_sq_sum{0.0};  // (true tension - firmware command)^2 while ACTIVE
+  double err_n{0.0};
+  [[nodiscard]] double rms_error_N() const;
+};
+
+struct FaultOutcome {
+  FaultSpec spec;
+  bool injected{false};
+  double fw_detect_s{-1.0};    // first firmware reaction (a fault bit or a latched state), after injection
+  double host_detect_s{-1.0};  // first host reaction (fault seen in status, stale status, rejected frames)
+  std::string fw_reaction;
+  std::string host_reaction;
+  bool cables_within_limits{true};  // every cable of the machine in [tau_min, tau_max] after injection
+  double max_slack_s{0.0};          // longest time any cable spent below tau_min after injection
+  double min_tension_N{1e300};
+  double max_tension_N{-1e300};
+};
+
+struct TraceRow {
+  double t_s;
+  std::array<float, kReels> tension_N;
+  std::array<float, kReels> command_N;
+  std::array<float, 6> p_m;  // platform origins x, y, z of both platforms
+};
+
+struct SilSummary {
+  double sim_time_s{0.0};
+  double wall_time_s{0.0};
+  double tau_min_N{0.0};
+  double tau_max_N{0.0};
+  std::array<CableStats, kReels> cables{};
+  double min_tension_N{1e300};
+  double max_tension_N{-1e300};
+  bool all_within_limits{true};
+  double worst_rms_error_N{0.0};
+  int worst_rms_cable{-1};
+  double rms_error_all_N{0.0};
+  std::array<double, 2> max_pose_error_m{0.0, 0.0};  // |p - home| while running
+  std::array<mech::Vec3, 2> final_p_m{};
+  // Host cycle compute time (wall clock, not part of the deterministic outputs).
+  double host_cycle_p50_us{0.0};
+  double host_cycle_p99_us{0.0};
+  double host_cycle_max_us{0.0};
+  std::uint64_t frames_rejected_host{0U};
+  std::uint64_t frames_rejected_fw{0U};
+  std::vector<FaultOutcome> faults;
+  std::uint64_t tension_hash{0U};  // FNV-1a of every cable's true tension bits, every 1 ms
+  int reels_active{0};             // at the end
+};
+
+class Sil {
+ public:
+  // Builds everything; on a bad configuration returns nullptr and a message in `error`.
+  [[nodiscard]] static std::unique_ptr<Sil> create(const SilConfig& cfg, std::string& error);
+  ~Sil();
+  Sil(const Sil&) = delete;
+  Sil& operator=(const Sil&) = delete;
+  Sil(Sil&&) = delete;
+  Sil& operator=(Sil&&) = delete;
+
+  void step_ms();
+  // Runs to cfg.duration_s; `progress(fraction)` is called every 100 ms of simulated time.
+  void run(void (*progress)(double, void*) = nullptr, void* user = nullptr);
+  [[nodiscard]] double time_s() const;
+  [[nodiscard]] const SilSummary& summary();
+  [[nodiscard]] const std::vector<TraceRow>& trace() const;
+
+  [[nodiscard]] sim::MachinePlant& plant();
+  [[nodiscard]] const fw::ReelController& reel(int i) const;
+  [[nodiscard]] const mech::Machine& machine() const;
+
+ private:
+  struct Impl;
+  explicit Sil(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cdli::sil
