@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "cdli/mechanics/kinematics.hpp"
+#include "cdli/plant/reel_plant.hpp"
 #include "oracles.hpp"
 
 using namespace cdli::mech;
@@ -316,4 +318,72 @@ TEST(Motion, NonIncreasingTimeRestartsInsteadOfDividingByZero) {
   const Motion m = est.update(x, 1.001);
   EXPECT_FALSE(m.valid);
   EXPECT_TRUE(m.v_m_s.allFinite());
+}
+
+// Hooke on a 2 m paid-out cable at 1500 N with EA = 150 kN: 2 * (1 + 0.01) = 2.02 m.
+TEST(Stretch, HandValueRoundTripAndSlackOrNonFiniteTensionAsZero) {
+  const Machine m = shipped_machine();
+  Lengths x = Lengths::Constant(2.0);
+  Lengths t = Lengths::Constant(1500.0);
+  t(1) = -5.0;  // slack
+  t(2) = std::numeric_limits<double>::quiet_NaN();
+  t(3) = 0.0;
+  const Lengths d = stretched_lengths(m.reel, x, t);
+  EXPECT_NEAR(d(0), 2.02, 1e-12);
+  EXPECT_DOUBLE_EQ(d(1), 2.0);
+  EXPECT_DOUBLE_EQ(d(2), 2.0);
+  EXPECT_DOUBLE_EQ(d(3), 2.0);
+  EXPECT_LT((paid_out_lengths(m.reel, d, t) - x).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+// The plant's cable (common/src/plant, T = EA (d - x) / x) is an independent model of the same
+// physics: a reel reset with its far end at d under T pays out x, and x stretched under T is d.
+TEST(Stretch, AgreesWithThePlantCableModel) {
+  const Machine m = shipped_machine();
+  cdli::plant::ReelPlantParams pp;
+  pp.cable_EA_N = m.reel.cable_EA_N;
+  for (const double d : {0.7, 1.9, 3.4}) {
+    for (const double tension : {30.0, 640.0, 2000.0}) {
+      cdli::plant::ReelPlant reel(pp);
+      reel.reset(d, tension);
+      const Lengths got =
+          stretched_lengths(m.reel, Lengths::Constant(reel.paid_out_m()), Lengths::Constant(reel.tension_N()));
+      EXPECT_NEAR(got(0), d, 1e-9) << "d " << d << " T " << tension;
+    }
+  }
+}
+
+// GIVEN a platform held by stretched cables WHEN the DKP takes the paid-out (encoder) lengths it is
+// centimetres off; THEN with the stretch correction it is exact again, and homing under tension
+// reproduces the geometric lengths.
+TEST(Stretch, DkpNeedsTheCorrectionAndHomingUnderTensionIsExact) {
+  const Machine m = shipped_machine();
+  const PlatformModel& pm = m.platform[0];
+  Pose truth = pm.home;
+  truth.p += Vec3(0.2, -0.05, 0.1);
+  Kinematics k;
+  ikp(pm, truth, k);
+  Lengths t;
+  for (int i = 0; i < kCables; ++i) t(i) = 300.0 + 200.0 * i;  // 300 .. 1700 N
+  const Lengths x = paid_out_lengths(m.reel, k.rho_m, t);
+  const DkpResult raw = dkp(pm, x, truth);
+  const DkpResult fixed = dkp(pm, stretched_lengths(m.reel, x, t), truth);
+  const double raw_err = raw.status == DkpStatus::BadInput ? 1.0 : (raw.pose.p - truth.p).norm() + raw.residual_max_m;
+  std::printf("[ stretch ] uncorrected: %.2f mm pose error + residual (%s); corrected: %.3g m\n", raw_err * 1e3,
+              to_string(raw.status), (fixed.pose.p - truth.p).norm());
+  EXPECT_GT(raw_err, 2e-3);
+  ASSERT_EQ(fixed.status, DkpStatus::Ok);
+  EXPECT_LT((fixed.pose.p - truth.p).norm(), 1e-9);
+  EXPECT_LT(rot_err(fixed.pose.Q, truth.Q), 1e-9);
+
+  Kinematics kh;
+  ikp(pm, pm.home, kh);
+  const Lengths t_home = Lengths::Constant(60.0);
+  const Lengths x_home = paid_out_lengths(m.reel, kh.rho_m, t_home);
+  Counts at_home;
+  for (int i = 0; i < kCables; ++i) at_home(i) = 4000 * i - 123;
+  const Calibration cal = home_calibration(pm, m.reel, at_home, t_home);
+  const Lengths paid = lengths_from_counts(cal, at_home);
+  EXPECT_LT((paid - x_home).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((stretched_lengths(m.reel, paid, t_home) - kh.rho_m).cwiseAbs().maxCoeff(), 1e-12);
 }

@@ -204,6 +204,38 @@ Calibration home_calibration(const PlatformModel& pm, const ReelModel& reel, con
   return c;
 }
 
+namespace {
+double stretch_factor(const ReelModel& reel, double tension_N) noexcept {
+  const double t = (std::isfinite(tension_N) && tension_N > 0.0) ? tension_N : 0.0;
+  return 1.0 + t / reel.cable_EA_N;
+}
+}  // namespace
+
+Lengths stretched_lengths(const ReelModel& reel, const Lengths& paid_out_m, const Lengths& tension_N) noexcept {
+  Lengths d;
+  for (int i = 0; i < kCables; ++i) d(i) = paid_out_m(i) * stretch_factor(reel, tension_N(i));
+  return d;
+}
+
+Lengths paid_out_lengths(const ReelModel& reel, const Lengths& geometric_m, const Lengths& tension_N) noexcept {
+  Lengths x;
+  for (int i = 0; i < kCables; ++i) x(i) = geometric_m(i) / stretch_factor(reel, tension_N(i));
+  return x;
+}
+
+Calibration home_calibration(const PlatformModel& pm, const ReelModel& reel, const Counts& counts_at_home,
+                             const Lengths& tension_at_home_N) noexcept {
+  Calibration c;
+  c.m_per_count = reel.m_per_count();
+  Kinematics k;
+  ikp(pm, pm.home, k);
+  const Lengths x = paid_out_lengths(reel, k.rho_m, tension_at_home_N);
+  for (int i = 0; i < kCables; ++i) {
+    c.offset_m(i) = x(i) - static_cast<double>(counts_at_home(i)) * c.m_per_count;
+  }
+  return c;
+}
+
 Lengths lengths_from_counts(const Calibration& cal, const Counts& counts) noexcept {
   Lengths l;
   for (int i = 0; i < kCables; ++i) l(i) = cal.offset_m(i) + static_cast<double>(counts(i)) * cal.m_per_count;

@@ -97,6 +97,22 @@ struct Calibration {
 
 [[nodiscard]] Calibration home_calibration(const PlatformModel& pm, const ReelModel& reel,
                                            const Counts& counts_at_home) noexcept;
+// The same with the tensions held at the fixture: the encoders measure paid-out (unstretched)
+// cable, so the offset is taken against the IKP length shrunk by the stretch at those tensions;
+// lengths_from_counts then gives paid-out lengths for stretched_lengths().
+[[nodiscard]] Calibration home_calibration(const PlatformModel& pm, const ReelModel& reel, const Counts& counts_at_home,
+                                           const Lengths& tension_at_home_N) noexcept;
 [[nodiscard]] Lengths lengths_from_counts(const Calibration& cal, const Counts& counts) noexcept;
+
+// Cable stretch. An encoder counts paid-out cable x; under tension T the cable between drum exit
+// and attachment is d = x (1 + T / EA) long (Hooke with k = EA / x, the plant's model). At
+// tau_max = 2000 N that is 1.3 % -- 40 mm on a 3 m cable -- so the DKP takes stretched lengths.
+// A negative or non-finite tension is taken as 0 (a slack cable is no longer than its paid-out
+// length; the DKP residual then shows the inconsistency).
+[[nodiscard]] Lengths stretched_lengths(const ReelModel& reel, const Lengths& paid_out_m,
+                                        const Lengths& tension_N) noexcept;
+// The inverse: the paid-out length that is d long under T.
+[[nodiscard]] Lengths paid_out_lengths(const ReelModel& reel, const Lengths& geometric_m,
+                                       const Lengths& tension_N) noexcept;
 
 }  // namespace cdli::mech
