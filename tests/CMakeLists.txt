@@ -9,6 +9,7 @@ add_subdirectory(fuzz)
 add_subdirectory(bench)
 add_subdirectory(haptics)
 add_subdirectory(mechanics)
+add_subdirectory(rt)
 
 # The mechanism in software (the simulator issue); last, so that it sees every host library.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)

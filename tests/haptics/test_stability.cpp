@@ -72,49 +72,75 @@ TEST(Passivity, AdmittanceSeriesElementAndCaps) {
   EXPECT_LE(capped.last_alpha(), 5.0);
 }
 
-// Table 1, impedance: a PI force loop on a platform that the foot has released presses on
-// a soft object with nothing to react: m s^3 + (1+Kp) K s + Ki K has no s^2 term, so it rings
-// up until the bounded integrator limits it. The passivity controller damps it out.
-TEST(Stability, FootReleasedUnderImpedanceControl) {
-  auto run = [](bool with_pc) {
-    HybridGains g;
-    HybridController hc(g);
-    Passivity6 pc;
-    const double m = 3.0, K = 5.0e3, dt = 1e-3;
-    double z = -0.01, v = 0.0, peak = 0.0;
-    std::deque<double> act(2, 0.0);  // 2 ms actuation delay
-    for (int k = 0; k < 4000; ++k) {
-      HybridInput in;  // Pi = 0: impedance
-      in.h_r_G(2) = z < 0.0 ? -K * z : 0.0;
-      in.h_a_G.setZero();  // released
-      Vec6 tw = Vec6::Zero();
-      tw(2) = v;
-      Wrench h = hc.step(in).h_o_ft_G;
-      if (with_pc) h = pc.impedance(h, tw, {false, false, true, false, false, false}, dt);
-      act.push_back(h(2));
-      const double f = act.front();
-      act.pop_front();
-      for (int j = 0; j < 10; ++j) {
-        v += f / m * dt * 0.1;
-        z += v * dt * 0.1;
-      }
-      if (k >= 3000) peak = std::max(peak, std::abs(z + 0.0));
+namespace {
+
+// Table 1, impedance: the foot presses a soft object (5e3 N/m) with 50 N under impedance
+// control for 1 s, then lets go within 10 ms. The PI force loop then has nothing to react:
+// m s^3 + (1 + Kp) K s + Ki K has no s^2 term and its integrator winds up against a force no
+// foot supplies, so the platform rings and flies off. The remedy: G_ch fades out on release
+// (integrators bled), the object pushes the platform back to its surface and the passivity
+// controller takes out the energy it returns. Returns the late amplitude (half the peak-to-peak
+// of z over the last second) and the late speed.
+struct ReleaseRun {
+  double late_amplitude_m{0.0};
+  double late_speed_m_s{0.0};
+};
+
+ReleaseRun released_foot(bool remedy, bool with_pc) {
+  HybridGains g;
+  if (!remedy) g.release_N = 0.0;  // the force loop as before: no release handling
+  HybridController hc(g);
+  Passivity6 pc;
+  const double m = 3.0, K = 5.0e3, dt = 1e-3;
+  double z = 0.0, v = 0.0, z_lo = 1e300, z_hi = -1e300, late_v = 0.0;
+  std::deque<double> act(2, 0.0);  // 2 ms actuation delay
+  for (int k = 0; k < 4000; ++k) {
+    const double t = k * dt;
+    // The foot presses with 50 N through a leg's damping (200 N·s/m) and lets go at 1 s.
+    const double press = std::clamp((1.01 - t) / 0.01, 0.0, 1.0);
+    const double foot = press * (-50.0 - 200.0 * v);
+    HybridInput in;  // Pi = 0: impedance
+    in.h_r_G(2) = z < 0.0 ? -K * z : 0.0;
+    in.h_a_G(2) = foot;
+    in.twist_err_G(2) = -v;  // the desired twist of a free foot is zero
+    Vec6 tw = Vec6::Zero();
+    tw(2) = v;
+    Wrench h = hc.step(in).h_o_ft_G;
+    if (with_pc) h = pc.impedance(h, tw, {false, false, true, false, false, false}, dt);
+    act.push_back(h(2));
+    const double f = act.front() + foot;  // the cables and the foot
+    act.pop_front();
+    for (int j = 0; j < 10; ++j) {
+      v += f / m * dt * 0.1;
+      z += v * dt * 0.1;
     }
-    return peak;
-  };
-  const double without = run(false);
-  const double with = run(true);
-  std::printf("released foot, impedance: late amplitude %.4f m without PC, %.4f m with\n", without, with);
-  EXPECT_GT(without, 0.01);
-  EXPECT_LT(with, 0.5 * without);
+    if (k >= 3000) {
+      z_lo = std::min(z_lo, z);
+      z_hi = std::max(z_hi, z);
+      late_v = std::max(late_v, std::abs(v));
+    }
+  }
+  return {0.5 * (z_hi - z_lo), late_v};
 }
 
-// Table 1, admittance: an admittance display (virtual mass 2 kg, 5 N·s/m) whose velocity the
-// platform follows 5 ms late (position loop and cables), under a leg modelled as a spring and a
-// damper to the hip. The hip presses 5 mm (and, when `sway`, sways 1 mm at 2 Hz); from
-// t = 0.5 s the leg stiffens from 2 kN/m to k_leg over 0.5 s. The loop k e^{-sT} / (s (M s + B)) is stable for a
-// compliant leg and unstable for a stiff one; the PC (a damper inside the admittance model,
-// driven by the energy observed on the real port) must bring the stiff case back.
+}  // namespace
+
+TEST(Stability, FootReleasedUnderImpedanceControl) {
+  const ReleaseRun before = released_foot(false, false);
+  const ReleaseRun pc_only = released_foot(false, true);
+  const ReleaseRun fade_only = released_foot(true, false);
+  const ReleaseRun both = released_foot(true, true);
+  std::printf(
+      "released foot, impedance: late amplitude %.2e m (speed %.2e m/s) as before, %.2e m with the PC alone, "
+      "%.2e m with the release fade alone, %.2e m (speed %.2e m/s) with both\n",
+      before.late_amplitude_m, before.late_speed_m_s, pc_only.late_amplitude_m, fade_only.late_amplitude_m,
+      both.late_amplitude_m, both.late_speed_m_s);
+  EXPECT_GT(before.late_amplitude_m, 0.05);  // the instability of Table 1
+  // At rest within 5 mm (a platform floating near the object's surface), nearly still.
+  EXPECT_LT(both.late_amplitude_m, 0.005);
+  EXPECT_LT(both.late_speed_m_s, 0.005);
+}
+
 namespace {
 
 struct LegRun {

@@ -2,6 +2,7 @@
 #include "cdli/haptics/hybrid_control.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace cdli::haptics {
 
@@ -20,6 +21,7 @@ void HybridController::reset() {
   i_pos_.setZero();
   i_wr_.setZero();
   last_u_.setZero();
+  release_latch_ = 0.0;
 }
 
 HybridOutput HybridController::step(const HybridInput& in) {
@@ -30,9 +32,23 @@ HybridOutput HybridController::step(const HybridInput& in) {
     const Vec6 de = Pi * in.twist_err_G;
     return Vec6(g_.kp_pos.cwiseProduct(e) + g_.kd_pos.cwiseProduct(de) + i_pos_ + in.h_p_G);
   };
+  // Released: the foot's force is gone after the object reacted. The object's part latches (it
+  // ramps in with the reaction, and holds once the platform has left the object's surface) until
+  // the foot pushes again; both factors are continuous, so the output does not jump.
+  const double foot_N = in.h_a_G.head<3>().norm();
+  const double object_N = in.h_r_G.head<3>().norm();
+  const double release_N = std::max(g_.release_N, 1e-9);
+  if (g_.release_N <= 0.0 || foot_N >= release_N) {  // release_N = 0: no release handling
+    release_latch_ = 0.0;
+  } else {
+    release_latch_ = std::max(release_latch_, std::clamp(object_N / release_N - 1.0, 0.0, 1.0));
+  }
+  const double released = release_latch_ * std::clamp(1.0 - foot_N / release_N, 0.0, 1.0);
+  const double engaged = 1.0 - released;
   auto imp = [&](const Mat6& Pi) {
     const Vec6 e = (I6 - Pi) * (in.h_r_G + in.h_a_G);
-    return Vec6(in.h_r_G + g_.kp_wr.cwiseProduct(e) + i_wr_);
+    const Vec6 damp = released * g_.release_damping.cwiseProduct((I6 - Pi) * in.twist_err_G);
+    return Vec6(in.h_r_G + engaged * g_.kp_wr.cwiseProduct(e) + i_wr_ + damp);
   };
   if (!started_) {
     started_ = true;
@@ -64,7 +80,8 @@ HybridOutput HybridController::step(const HybridInput& in) {
   const Mat6& Pi = pi_eff_;
   // Integrators, bounded, integrating only their own directions.
   i_pos_ += dt * g_.ki_pos.cwiseProduct(Pi * in.pose_err_G);
-  i_wr_ += dt * g_.ki_wr.cwiseProduct((I6 - Pi) * (in.h_r_G + in.h_a_G));
+  i_wr_ += engaged * dt * g_.ki_wr.cwiseProduct((I6 - Pi) * (in.h_r_G + in.h_a_G));
+  if (released > 0.0) i_wr_ *= std::exp(-released * dt / std::max(g_.release_tau_s, 1e-6));
   i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
   i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
 
@@ -76,6 +93,7 @@ HybridOutput HybridController::step(const HybridInput& in) {
   out.h_o_ft_G = clamped;
   out.h_o_cm_G = wrench_ft_to_cm(clamped, in.Q, g_.r_cm_PF);
   out.Pi_eff = Pi;
+  out.released = released;
   return out;
 }
 

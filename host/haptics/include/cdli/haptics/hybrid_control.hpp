@@ -11,6 +11,18 @@
 // make h_o jump: the incoming controller's integrators take over the last output in the
 // switching directions (bumpless transfer, which also sets the initial conditions against
 // bouncing, seed §3) and Pi itself is blended from the old to the new value over `blend_s`.
+// Release (seed Table 1: impedance control is unstable when the user releases the device): when
+// the foot's force falls under `release_N` while the object still reacts, the force loop has
+// nothing to react against: m s^3 + (1 + kp) K s + ki K lacks its s^2 term, and the integrator
+// winds up against a force no foot can supply. G_ch then fades out (P term scaled down, the
+// integrators bled to zero with `release_tau_s`, both continuously in the force levels, so the
+// output does not jump) and the impedance DOFs render h_r with a damping toward the desired
+// twist (`release_damping`, about critical for the platform on a soft object): the object pushes
+// the platform back to its surface and it comes to rest there instead of ringing or flying off.
+// The release latches once an object has reacted (above 2 release_N) and holds until the foot
+// pushes again, so it also holds the platform after it has left the surface. In free space
+// without a preceding reaction nothing is faded: a swinging foot drives the null-force loop
+// toward zero force, which a force threshold alone cannot tell from a released foot.
 #include "cdli/haptics/types.hpp"
 
 namespace cdli::haptics {
@@ -27,6 +39,9 @@ struct HybridGains {
   Vec6 i_wr_max{(Vec6() << 400.0, 400.0, 800.0, 80.0, 80.0, 80.0).finished()};  // N, N·m
   double k_h{0.05};                                                             // anti-stick gain
   double blend_s{0.02};                                                         // class-switch blend
+  double release_N{10.0};      // foot force under which the foot has let go (F/T noise 0.5 N)
+  double release_tau_s{0.02};  // the wrench integrators bleed off with this once released
+  Vec6 release_damping{(Vec6() << 250.0, 250.0, 250.0, 5.0, 5.0, 5.0).finished()};  // N·s/m, N·m·s/rad
   Vec6 out_max{(Vec6() << 3000.0, 3000.0, 3000.0, 400.0, 400.0, 400.0).finished()};
   // The platform's centre of mass in G_PF (REFERENCE-MACHINE: 0.04 m below the F/T origin).
   // Defined here until the mechanics issue exports the platform model.
@@ -50,6 +65,7 @@ struct HybridOutput {
   Mat6 Pi_eff{Mat6::Zero()};
   bool blending{false};
   bool saturated{false};
+  double released{0.0};  // 0: the foot pushes or free space; 1: released against a reacting object
 };
 
 // T_cm: the same wrench with its moment about the centre of mass instead of the F/T origin.
@@ -74,6 +90,7 @@ class HybridController {
   Vec6 i_pos_{Vec6::Zero()};
   Vec6 i_wr_{Vec6::Zero()};
   Wrench last_u_{Wrench::Zero()};  // last output without the anti-stick term
+  double release_latch_{0.0};      // 0..1: an object reacted since the foot last pushed
 };
 
 }  // namespace cdli::haptics
