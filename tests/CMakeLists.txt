@@ -9,6 +9,9 @@ add_subdirectory(fuzz)
 add_subdirectory(bench)
 add_subdirectory(haptics)
 add_subdirectory(mechanics)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt AND TARGET cdli_control)
+  add_subdirectory(control)
+endif()
 add_subdirectory(rt)
 
 # The mechanism in software (the simulator issue); last, so that it sees every host library.

@@ -1,0 +1,20 @@
+# SPDX-License-Identifier: Apache-2.0
+# Host control tests. Case counts are smaller under the sanitizers (CDLI_CONTROL_QUICK).
+if(CDLI_SANITIZE)
+  set(CDLI_CONTROL_QUICK 1)
+else()
+  set(CDLI_CONTROL_QUICK 0)
+endif()
+
+foreach(t test_platform_controller test_reel_link)
+  add_executable(ctl_${t} ${t}.cpp)
+  target_link_libraries(ctl_${t} PRIVATE cdli_control cdli_canport GTest::gtest_main)
+  target_include_directories(ctl_${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/boards/linux)
+  cdli_host(ctl_${t})
+  if(CDLI_SANITIZE)
+    target_compile_options(ctl_${t} PRIVATE -O1)
+  endif()
+  gtest_discover_tests(ctl_${t} DISCOVERY_TIMEOUT 60 TEST_PREFIX "control."
+    PROPERTIES ENVIRONMENT
+    "CDLI_CONTROL_QUICK=${CDLI_CONTROL_QUICK};CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
+endforeach()
