@@ -13,6 +13,17 @@ while IFS= read -r b; do
   "$b" --benchmark_out="$out/$name.json" --benchmark_out_format=json --benchmark_min_time=0.2
 done < <(find "$dir/tests/bench" -maxdepth 1 -type f -name 'bench_*' -perm -u+x | sort)
 [ "$found" -eq 1 ] || { echo "bench: no benchmark programs in $dir/tests/bench" >&2; exit 1; }
+# The machine's timing floor for the bridge (issue: the live system): the bridge's own periodic
+# loop with no work, under SCHED_OTHER and SCHED_FIFO, and cyclictest from rt-tests, in one run.
+if [ -x "$dir/host/rt/cdli-rt-probe" ]; then
+  echo "== timing floor: bare 1 kHz loop (cdli-rt-probe) and cyclictest, 10 s each"
+  "$dir/host/rt/cdli-rt-probe" --seconds 10 | tee "$out/rt-floor.txt"
+  "$dir/host/rt/cdli-rt-probe" --seconds 10 --fifo 80 | tee -a "$out/rt-floor.txt"
+  if command -v cyclictest >/dev/null 2>&1; then
+    cyclictest --mlockall --priority=80 --interval=1000 --distance=0 --loops=10000 --quiet \
+      | tee -a "$out/rt-floor.txt" || echo "cyclictest failed (no RT privileges?)"
+  fi
+fi
 echo "bench: JSON results in $out/"
 # The reel firmware on Cortex-M4F: instructions per tension-control step and per fast tick
 # (QEMU -icount, deterministic). Skipped, not failed, where the ARM toolchain is missing.
