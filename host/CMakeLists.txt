@@ -29,6 +29,11 @@ cdli_host(cdli-gait-replay)
 
 add_subdirectory(mechanics)
 
+# The VEM stand-in (the simulator issue).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vem/CMakeLists.txt AND TARGET cdli_haptics)
+  add_subdirectory(vem)
+endif()
+
 # The host controller: the 1 kHz cycle of both platforms and the reel links (before sim and sil).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt AND TARGET cdli_haptics AND TARGET cdli_mechanics)
   add_subdirectory(control)

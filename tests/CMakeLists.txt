@@ -21,3 +21,8 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sil/CMakeLists.txt)
   add_subdirectory(sil)
 endif()
+
+# The VEM stand-in (the simulator issue).
+if(TARGET cdli_vem AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vem/CMakeLists.txt)
+  add_subdirectory(vem)
+endif()

@@ -1,0 +1,21 @@
+# SPDX-License-Identifier: Apache-2.0
+# cdli_vem: the VEM stand-in (scene from YAML, ODE collision of the foot boxes, contact sets with
+# a deadband for the host's haptics) and cdli-vem-probe.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+
+add_library(cdli_vem STATIC
+  src/scene.cpp
+  src/collision.cpp
+  src/vem.cpp
+)
+target_include_directories(cdli_vem PUBLIC include)
+target_link_libraries(cdli_vem PUBLIC cdli_haptics Eigen3::Eigen PRIVATE yaml-cpp PkgConfig::ODE)
+target_compile_definitions(cdli_vem PUBLIC CDLI_SCENE_DIR="${CMAKE_SOURCE_DIR}/host/config/scenes")
+cdli_host(cdli_vem)
+
+add_executable(cdli-vem-probe src/vem_probe.cpp)
+target_link_libraries(cdli-vem-probe PRIVATE cdli_vem)
+cdli_host(cdli-vem-probe)

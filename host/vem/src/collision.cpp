@@ -1,0 +1,371 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cdli/vem/collision.hpp"
+
+#include <ode/ode.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+
+namespace cdli::vem {
+
+namespace {
+
+// dInitODE2 once per process; ODE's per-thread collision data once per thread that collides.
+void ode_ready() {
+  static std::once_flag once;
+  std::call_once(once, [] { dInitODE2(0); });
+  thread_local bool thread_ready = false;
+  if (!thread_ready) {
+    dAllocateODEDataForThread(dAllocateMaskAll);
+    thread_ready = true;
+  }
+}
+
+void set_rotation(dGeomID g, const Mat3& R) {
+  dMatrix3 m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m[4 * i + j] = R(i, j);
+    m[4 * i + 3] = 0.0;
+  }
+  dGeomSetRotation(g, m);
+}
+
+constexpr int kOdeBuffer = 64;
+
+// 2D convex hull (Andrew's monotone chain) of pts[0..n) into hull (indices); returns its size.
+int convex_hull(const std::array<Eigen::Vector2d, kMaxRawContacts>& pts, int n, std::array<int, kMaxRawContacts>& order,
+                std::array<int, kMaxRawContacts + 1>& hull) {
+  for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  std::sort(order.begin(), order.begin() + n, [&](int a, int b) {
+    const auto& pa = pts[static_cast<std::size_t>(a)];
+    const auto& pb = pts[static_cast<std::size_t>(b)];
+    return pa.x() < pb.x() || (pa.x() == pb.x() && (pa.y() < pb.y() || (pa.y() == pb.y() && a < b)));
+  });
+  if (n < 3) {
+    for (int i = 0; i < n; ++i) hull[static_cast<std::size_t>(i)] = order[static_cast<std::size_t>(i)];
+    return n;
+  }
+  auto cross = [&](int o, int a, int b) {
+    const Eigen::Vector2d oa = pts[static_cast<std::size_t>(a)] - pts[static_cast<std::size_t>(o)];
+    const Eigen::Vector2d ob = pts[static_cast<std::size_t>(b)] - pts[static_cast<std::size_t>(o)];
+    return oa.x() * ob.y() - oa.y() * ob.x();
+  };
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    const int p = order[static_cast<std::size_t>(i)];
+    while (k >= 2 && cross(hull[static_cast<std::size_t>(k - 2)], hull[static_cast<std::size_t>(k - 1)], p) <= 1e-12)
+      --k;
+    hull[static_cast<std::size_t>(k++)] = p;
+  }
+  const int lower = k + 1;
+  for (int i = n - 2; i >= 0; --i) {
+    const int p = order[static_cast<std::size_t>(i)];
+    while (k >= lower &&
+           cross(hull[static_cast<std::size_t>(k - 2)], hull[static_cast<std::size_t>(k - 1)], p) <= 1e-12) {
+      --k;
+    }
+    hull[static_cast<std::size_t>(k++)] = p;
+  }
+  return k - 1;  // the last point repeats the first
+}
+
+Eigen::Matrix<double, 2, 3> plane_basis(const Vec3& n) {
+  const Mat3 b = haptics::basis_from_normal(n, Vec3::UnitX());
+  Eigen::Matrix<double, 2, 3> p;
+  p.row(0) = b.col(0).transpose();
+  p.row(1) = b.col(1).transpose();
+  return p;
+}
+
+}  // namespace
+
+World::World(const Scene& scene, int ode_contacts)
+    : scene_(scene), ode_contacts_(std::clamp(ode_contacts, 1, kOdeBuffer)) {
+  ode_ready();
+  for (SceneObject& o : scene_.objects) {
+    auto add = [&](dGeomID g, bool bounded) {
+      Geom geom{g, o.id, bounded, {}};
+      if (bounded) dGeomGetAABB(g, geom.aabb.data());
+      geoms_.push_back(geom);
+    };
+    if (o.kind == ObjectKind::kFloor) {
+      add(dCreatePlane(nullptr, 0.0, 0.0, 1.0, o.floor_height_m), false);
+    }
+    for (const Box& b : o.boxes) {
+      dGeomID g = dCreateBox(nullptr, b.size_m.x(), b.size_m.y(), b.size_m.z());
+      dGeomSetPosition(g, b.centre_G.x(), b.centre_G.y(), b.centre_G.z());
+      set_rotation(g, b.R_G);
+      add(g, true);
+    }
+    if (!o.mesh.indices.empty()) {
+      dTriMeshDataID d = dGeomTriMeshDataCreate();
+      dGeomTriMeshDataBuildDouble(d, o.mesh.vertices_G.data(), 3 * sizeof(double),
+                                  static_cast<int>(o.mesh.vertices_G.size() / 3), o.mesh.indices.data(),
+                                  static_cast<int>(o.mesh.indices.size()), 3 * sizeof(std::uint32_t));
+      meshes_.push_back(d);
+      add(dCreateTriMesh(nullptr, d, nullptr, nullptr, nullptr), true);
+    }
+  }
+  top_m_ = -1e9;
+  bottom_m_ = 1e9;
+  for (const Geom& g : geoms_) {
+    const double lo = g.bounded ? g.aabb[4] : scene_.object(g.object_id)->floor_height_m;
+    const double hi = g.bounded ? g.aabb[5] : lo;
+    top_m_ = std::max(top_m_, hi + 1.0);
+    bottom_m_ = std::min(bottom_m_, lo - 1.0);
+  }
+  if (geoms_.empty()) {
+    top_m_ = 1.0;
+    bottom_m_ = -1.0;
+  }
+  foot_ = dCreateBox(nullptr, 0.26, 0.10, 0.08);
+  ray_ = dCreateRay(nullptr, 2.0e4);
+}
+
+World::~World() {
+  for (const Geom& g : geoms_) dGeomDestroy(g.g);
+  for (dxTriMeshData* d : meshes_) dGeomTriMeshDataDestroy(d);
+  dGeomDestroy(foot_);
+  dGeomDestroy(ray_);
+}
+
+void World::collide(const FootBox& foot, const Eigen::Isometry3d& world_from_PF, RawContacts& out) const {
+  ode_ready();
+  out.count = 0;
+  out.dropped = 0;
+  const Vec3 half = 0.5 * (foot.hi_PF - foot.lo_PF);
+  const Mat3 R = world_from_PF.linear();
+  const Vec3 c = world_from_PF * (0.5 * (foot.lo_PF + foot.hi_PF));
+  dGeomBoxSetLengths(foot_, 2.0 * half.x(), 2.0 * half.y(), 2.0 * half.z());
+  dGeomSetPosition(foot_, c.x(), c.y(), c.z());
+  set_rotation(foot_, R);
+  const Vec3 ext = R.cwiseAbs() * half;  // the foot's world AABB half extents
+  std::array<dContactGeom, kOdeBuffer> buf{};
+  for (const Geom& g : geoms_) {
+    if (g.bounded) {
+      constexpr double kMargin = 1e-3;
+      bool apart = false;
+      for (int a = 0; a < 3; ++a) {
+        const auto lo = static_cast<std::size_t>(2 * a);
+        apart = apart || c[a] + ext[a] < g.aabb[lo] - kMargin || c[a] - ext[a] > g.aabb[lo + 1] + kMargin;
+      }
+      if (apart) continue;
+    }
+    // Foot first: ODE's normal then points from the object toward the foot (tested).
+    const int n = dCollide(foot_, g.g, ode_contacts_, buf.data(), sizeof(dContactGeom));
+    for (int i = 0; i < n; ++i) {
+      const dContactGeom& cg = buf[static_cast<std::size_t>(i)];
+      Vec3 nG(cg.normal[0], cg.normal[1], cg.normal[2]);
+      const Vec3 p(cg.pos[0], cg.pos[1], cg.pos[2]);
+      const double nn = nG.norm();
+      if (!(nn > 0.5) || !p.allFinite() || !std::isfinite(cg.depth)) continue;
+      nG /= nn;
+      // ODE puts the point on either body's surface (box-box: on the incident face); move it
+      // along the normal onto the foot face that faces the object, so q_PF is the foot's point.
+      Vec3 pl = R.transpose() * (p - c);
+      const Vec3 nl = R.transpose() * nG;
+      Eigen::Index k = 0;
+      (void)nl.cwiseAbs().maxCoeff(&k);
+      const double face = nl[k] > 0.0 ? -half[k] : half[k];
+      const double s = (face - pl[k]) / nl[k];
+      if (std::abs(s) <= std::max(cg.depth, 0.0) + 1e-3) pl += s * nl;
+      pl = pl.cwiseMax(-half).cwiseMin(half);
+      if (out.count >= kMaxRawContacts) {
+        ++out.dropped;
+        continue;
+      }
+      RawContact& rc = out.c[static_cast<std::size_t>(out.count++)];
+      rc.p_G = c + R * pl;
+      rc.n_G = nG;
+      rc.depth_m = cg.depth > 0.0 ? cg.depth : 0.0;
+      rc.object_id = g.object_id;
+    }
+  }
+}
+
+bool World::ground(double x_G, double y_G, GroundHit& out) const {
+  ode_ready();
+  // From just above the scene: ODE's ray-mesh test is single precision along the ray, so a long
+  // ray would quantize the height (1 mm at 10 km).
+  dGeomRaySetLength(ray_, top_m_ - bottom_m_);
+  dGeomRaySet(ray_, x_G, y_G, top_m_, 0.0, 0.0, -1.0);
+  bool hit = false;
+  dContactGeom cg{};
+  for (const Geom& g : geoms_) {
+    if (g.bounded && (x_G < g.aabb[0] || x_G > g.aabb[1] || y_G < g.aabb[2] || y_G > g.aabb[3])) continue;
+    if (dCollide(ray_, g.g, 1, &cg, sizeof(dContactGeom)) < 1) continue;
+    const double z = cg.pos[2];
+    if (!hit || z > out.z_m) {
+      hit = true;
+      out.z_m = z;
+      out.n_G = Vec3(cg.normal[0], cg.normal[1], cg.normal[2]).normalized();
+      if (out.n_G.z() < 0.0) out.n_G = -out.n_G;
+      out.object_id = g.object_id;
+    }
+  }
+  return hit;
+}
+
+std::uint32_t deepest_object(const RawContacts& raw) {
+  std::uint32_t best = 0;
+  double depth = -1.0;
+  for (int i = 0; i < raw.count; ++i) {
+    const RawContact& c = raw.c[static_cast<std::size_t>(i)];
+    // Ties go to the lower id, so the choice does not depend on the geoms' order.
+    if (c.depth_m > depth + 1e-12 || (std::abs(c.depth_m - depth) <= 1e-12 && c.object_id < best)) {
+      depth = c.depth_m;
+      best = c.object_id;
+    }
+  }
+  return best;
+}
+
+int select_points(const RawContacts& raw, std::uint32_t object_id, const Eigen::Isometry3d& world_from_PF,
+                  const SelectConfig& cfg, haptics::ContactSet& out) {
+  struct Pt {
+    Vec3 q;
+    Vec3 n;
+    double b;
+  };
+  std::array<Pt, kMaxRawContacts> all{};
+  int na = 0;
+  const Eigen::Isometry3d PF_from_world = world_from_PF.inverse();
+  const Mat3 RT = world_from_PF.linear().transpose();
+  for (int i = 0; i < raw.count; ++i) {
+    const RawContact& c = raw.c[static_cast<std::size_t>(i)];
+    if (c.object_id != object_id) continue;
+    all[static_cast<std::size_t>(na++)] = Pt{PF_from_world * c.p_G, (RT * c.n_G).normalized(), c.depth_m};
+  }
+  // Near-duplicates (ODE reports a corner once per touching face or triangle): deepest first,
+  // ties to the point farther from the F/T origin (it spreads the patch), and a point is kept
+  // only when it is duplicate_m away from every kept one.
+  std::array<int, kMaxRawContacts> by_depth{};
+  for (int i = 0; i < na; ++i) by_depth[static_cast<std::size_t>(i)] = i;
+  std::sort(by_depth.begin(), by_depth.begin() + na, [&](int a, int b) {
+    const Pt& pa = all[static_cast<std::size_t>(a)];
+    const Pt& pb = all[static_cast<std::size_t>(b)];
+    if (std::abs(pa.b - pb.b) > 1e-9) return pa.b > pb.b;
+    const double ra = pa.q.squaredNorm();
+    const double rb = pb.q.squaredNorm();
+    if (ra != rb) return ra > rb;
+    return a < b;
+  });
+  std::array<Pt, kMaxRawContacts> pts{};
+  int n = 0;
+  for (int i = 0; i < na; ++i) {
+    const Pt& p = all[static_cast<std::size_t>(by_depth[static_cast<std::size_t>(i)])];
+    bool near = false;
+    for (int j = 0; j < n && !near; ++j) near = (pts[static_cast<std::size_t>(j)].q - p.q).norm() < cfg.duplicate_m;
+    if (!near) pts[static_cast<std::size_t>(n++)] = p;
+  }
+  const int cap = std::clamp(cfg.max_points, 0, haptics::kMaxContacts);
+  out.object_id = n > 0 ? object_id : 0;
+  std::array<int, haptics::kMaxContacts> chosen{};
+  int m = 0;
+  if (n <= cap) {
+    for (int i = 0; i < n; ++i) chosen[static_cast<std::size_t>(m++)] = i;
+  } else if (cap > 0) {
+    Vec3 mean_n = Vec3::Zero();
+    const int deepest = 0;  // sorted deepest first
+    for (int i = 0; i < n; ++i) mean_n += pts[static_cast<std::size_t>(i)].n;
+    mean_n = mean_n.norm() > 1e-9 ? Vec3(mean_n.normalized()) : Vec3::UnitZ();
+    const Eigen::Matrix<double, 2, 3> P = plane_basis(mean_n);
+    std::array<Eigen::Vector2d, kMaxRawContacts> uv{};
+    for (int i = 0; i < n; ++i) uv[static_cast<std::size_t>(i)] = P * pts[static_cast<std::size_t>(i)].q;
+    std::array<int, kMaxRawContacts> order{};
+    std::array<int, kMaxRawContacts + 1> hull{};
+    const int h = convex_hull(uv, n, order, hull);
+    // The deepest point, then the hull corners thinned to the slots left by repeatedly dropping
+    // the corner whose removal loses the least area (Visvalingam-Whyatt), then, if slots remain,
+    // inner points in farthest-point order.
+    std::array<bool, kMaxRawContacts> taken{};
+    int hn = h;
+    std::array<int, kMaxRawContacts + 1> ring = hull;
+    bool deepest_on_hull = false;
+    for (int i = 0; i < h; ++i) deepest_on_hull = deepest_on_hull || hull[static_cast<std::size_t>(i)] == deepest;
+    if (!deepest_on_hull) {
+      taken[static_cast<std::size_t>(deepest)] = true;
+      chosen[static_cast<std::size_t>(m++)] = deepest;
+    }
+    auto tri = [&](int a, int b, int c) {
+      const Eigen::Vector2d ab = uv[static_cast<std::size_t>(b)] - uv[static_cast<std::size_t>(a)];
+      const Eigen::Vector2d ac = uv[static_cast<std::size_t>(c)] - uv[static_cast<std::size_t>(a)];
+      return 0.5 * std::abs(ab.x() * ac.y() - ab.y() * ac.x());
+    };
+    while (hn > cap - m) {
+      int drop = -1;
+      double loss = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < hn; ++i) {
+        const int v = ring[static_cast<std::size_t>(i)];
+        if (v == deepest) continue;  // the deepest point is never dropped
+        const double l =
+            tri(ring[static_cast<std::size_t>((i + hn - 1) % hn)], v, ring[static_cast<std::size_t>((i + 1) % hn)]);
+        if (l < loss) {
+          loss = l;
+          drop = i;
+        }
+      }
+      for (int i = drop; i + 1 < hn; ++i) ring[static_cast<std::size_t>(i)] = ring[static_cast<std::size_t>(i + 1)];
+      --hn;
+    }
+    for (int i = 0; i < hn; ++i) {
+      taken[static_cast<std::size_t>(ring[static_cast<std::size_t>(i)])] = true;
+      chosen[static_cast<std::size_t>(m++)] = ring[static_cast<std::size_t>(i)];
+    }
+    std::array<double, kMaxRawContacts> dist{};
+    dist.fill(std::numeric_limits<double>::infinity());
+    for (int c = 0; c < m; ++c) {
+      for (int i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        dist[k] =
+            std::min(dist[k], (pts[k].q - pts[static_cast<std::size_t>(chosen[static_cast<std::size_t>(c)])].q).norm());
+      }
+    }
+    while (m < cap) {
+      int best = -1;
+      for (int i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        if (!taken[k] && (best < 0 || dist[k] > dist[static_cast<std::size_t>(best)])) best = i;
+      }
+      if (best < 0) break;
+      taken[static_cast<std::size_t>(best)] = true;
+      chosen[static_cast<std::size_t>(m++)] = best;
+      for (int i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        dist[k] = std::min(dist[k], (pts[k].q - pts[static_cast<std::size_t>(best)].q).norm());
+      }
+    }
+  }
+  out.count = m;
+  for (int i = 0; i < m; ++i) {
+    const Pt& p = pts[static_cast<std::size_t>(chosen[static_cast<std::size_t>(i)])];
+    haptics::ContactPoint& cp = out.points[static_cast<std::size_t>(i)];
+    cp.q_PF = p.q;
+    cp.n_PF = p.n;
+    cp.t_PF = haptics::basis_from_normal(p.n, Vec3::UnitX()).col(0);
+    cp.penetration_m = p.b;
+  }
+  return n;
+}
+
+double hull_area(const Vec3* points, int count, const Vec3& n) {
+  if (count < 3) return 0.0;
+  const int c = std::min(count, kMaxRawContacts);
+  const Eigen::Matrix<double, 2, 3> P = plane_basis(n.normalized());
+  std::array<Eigen::Vector2d, kMaxRawContacts> uv{};
+  for (int i = 0; i < c; ++i) uv[static_cast<std::size_t>(i)] = P * points[i];
+  std::array<int, kMaxRawContacts> order{};
+  std::array<int, kMaxRawContacts + 1> hull{};
+  const int h = convex_hull(uv, c, order, hull);
+  double a = 0.0;
+  for (int i = 0; i < h; ++i) {
+    const Eigen::Vector2d& p = uv[static_cast<std::size_t>(hull[static_cast<std::size_t>(i)])];
+    const Eigen::Vector2d& q = uv[static_cast<std::size_t>(hull[static_cast<std::size_t>((i + 1) % h)])];
+    a += p.x() * q.y() - p.y() * q.x();
+  }
+  return 0.5 * std::abs(a);
+}
+
+}  // namespace cdli::vem

@@ -1,0 +1,150 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cdli/vem/vem.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "cdli/haptics/contact_dds.hpp"
+
+namespace cdli::vem {
+
+namespace {
+
+bool rigid(const Eigen::Isometry3d& x) {
+  if (!x.matrix().allFinite()) return false;
+  const Mat3 R = x.linear();
+  return (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6 && R.determinant() > 0.0;
+}
+
+}  // namespace
+
+const char* to_string(SampleKind k) {
+  switch (k) {
+    case SampleKind::kNone:
+      return "none";
+    case SampleKind::kFull:
+      return "full";
+    case SampleKind::kHeartbeat:
+      return "heartbeat";
+    case SampleKind::kRejected:
+      return "rejected";
+  }
+  return "?";
+}
+
+Vem::Vem(const Scene& scene, const VemConfig& cfg)
+    : cfg_(cfg), world_(scene, cfg.ode_contacts), materials_(scene.material_table()) {
+  cfg_.rate_hz = std::clamp(std::isfinite(cfg_.rate_hz) ? cfg_.rate_hz : 200.0, 100.0, 10000.0);
+  period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / cfg_.rate_hz));
+  // The wire size depends on the count only (fixed-size fields, float32 sequences): measure it
+  // once with the real serializer and cap the points at what the budget allows.
+  haptics::ContactSet probe;
+  haptics::WireStorage storage;
+  cdli_haptics_msg_ContactSet wire{};
+  max_points_ = 0;
+  for (int n = 0; n <= haptics::kMaxContacts; ++n) {
+    probe.count = n;
+    haptics::to_wire(probe, storage, wire);
+    bytes_[static_cast<std::size_t>(n)] = haptics::serialized_size(wire);
+    if (bytes_[static_cast<std::size_t>(n)] <= cfg_.budget_bytes && n <= cfg_.select.max_points) max_points_ = n;
+  }
+  cfg_.select.max_points = max_points_;
+  const std::uint16_t first = scene.materials.empty() ? 0 : scene.materials.front().material.id;
+  for (FootState& f : feet_) f.idle_material = first;
+}
+
+std::uint32_t Vem::sample_bytes(int count) const {
+  return bytes_[static_cast<std::size_t>(std::clamp(count, 0, haptics::kMaxContacts))];
+}
+
+bool Vem::changed(const haptics::ContactSet& now, const haptics::ContactSet& sent) const {
+  if (now.count != sent.count || now.object_id != sent.object_id || now.material.id != sent.material.id) return true;
+  const Deadband& d = cfg_.deadband;
+  const double cos_max = std::cos(d.normal_rad);
+  std::array<bool, haptics::kMaxContacts> used{};
+  // Each point needs a partner in the sent set within every threshold (greedy, nearest first).
+  for (int i = 0; i < now.count; ++i) {
+    const haptics::ContactPoint& p = now.points[static_cast<std::size_t>(i)];
+    int best = -1;
+    double best_d = d.position_m;
+    for (int j = 0; j < sent.count; ++j) {
+      if (used[static_cast<std::size_t>(j)]) continue;
+      const haptics::ContactPoint& s = sent.points[static_cast<std::size_t>(j)];
+      const double dist = (p.q_PF - s.q_PF).norm();
+      if (dist <= best_d && p.n_PF.dot(s.n_PF) >= cos_max &&
+          std::abs(p.penetration_m - s.penetration_m) <= d.penetration_m) {
+        best = j;
+        best_d = dist;
+      }
+    }
+    if (best < 0) return true;
+    used[static_cast<std::size_t>(best)] = true;
+  }
+  return false;
+}
+
+const VemOutput& Vem::step(std::int64_t now_ns, const std::array<Eigen::Isometry3d, 2>& lab_from_PF,
+                           const Eigen::Isometry3d& world_from_lab) {
+  const bool world_ok = rigid(world_from_lab);
+  for (int f = 0; f < 2; ++f) {
+    const auto k = static_cast<std::size_t>(f);
+    FootState& st = feet_[k];
+    out_.send[k] = false;
+    out_.kind[k] = SampleKind::kNone;
+    out_.raw_contacts[k] = 0;
+    if (!world_ok || !rigid(lab_from_PF[k]) || (st.have_query && now_ns < st.last_query_ns)) {
+      out_.kind[k] = SampleKind::kRejected;
+      ++stats_.rejected_input[k];
+      continue;
+    }
+    st.have_query = true;
+    st.last_query_ns = now_ns;
+    const Eigen::Isometry3d world_from_PF = world_from_lab * lab_from_PF[k];
+    world_.collide(cfg_.foot[k], world_from_PF, raw_);
+    out_.raw_contacts[k] = raw_.count;
+    stats_.raw_dropped[k] += static_cast<std::uint64_t>(raw_.dropped);
+
+    haptics::ContactSet& cur = out_.current[k];
+    cur.foot = static_cast<std::uint8_t>(f);
+    cur.stamp_ns = now_ns;
+    const std::uint32_t object = deepest_object(raw_);
+    const int distinct = select_points(raw_, object, world_from_PF, cfg_.select, cur);
+    if (distinct > cur.count) ++stats_.points_capped[k];
+    bool clamped = false;
+    for (int i = 0; i < cur.count; ++i) {
+      double& b = cur.points[static_cast<std::size_t>(i)].penetration_m;
+      clamped = clamped || b > cfg_.max_penetration_m;
+      b = std::min(b, cfg_.max_penetration_m);
+    }
+    if (clamped) ++stats_.depth_clamped[k];
+    const SceneObject* obj = object != 0 ? world_.scene().object(object) : nullptr;
+    if (obj != nullptr) st.idle_material = obj->material_id;
+    // An empty set still names a material the host knows (its validation requires one).
+    const haptics::Material* m = materials_.find(obj != nullptr ? obj->material_id : st.idle_material);
+    cur.material = m != nullptr ? *m : haptics::Material{};
+
+    const bool full = !st.have_sent || changed(cur, st.sent) || now_ns - st.sent.stamp_ns >= cfg_.max_hold_ns;
+    // A heartbeat is due when the next query would come later than heartbeat_ns after the last sample.
+    const bool beat = st.have_sent && now_ns - st.last_sample_ns + period_ns_ > cfg_.heartbeat_ns;
+    if (full) {
+      st.sent = cur;
+      st.have_sent = true;
+      out_.kind[k] = SampleKind::kFull;
+      ++stats_.full[k];
+    } else if (beat) {
+      out_.kind[k] = SampleKind::kHeartbeat;
+      ++stats_.heartbeats[k];
+    } else {
+      ++stats_.quiet[k];
+      continue;
+    }
+    st.sent.seq = ++st.seq;
+    st.last_sample_ns = now_ns;
+    out_.set[k] = st.sent;
+    out_.send[k] = true;
+    out_.bytes[k] = sample_bytes(st.sent.count);
+  }
+  return out_;
+}
+
+}  // namespace cdli::vem

@@ -1,0 +1,420 @@
+// SPDX-License-Identifier: Apache-2.0
+// The publishing logic: one full sample then heartbeats (<= 10 ms) for a still foot, the
+// deadband thresholds against a hand-run reference, empty sets, the avatar transform, rejected
+// inputs, the byte budget, every sample accepted by the host's validation, no allocation in
+// step, determinism.
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <random>
+#include <vector>
+
+#include "ContactSet.h"
+#include "cdli/haptics/contact_dds.hpp"
+#include "common.hpp"
+
+namespace {
+std::atomic<long> g_allocs{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
+  void* p = std::malloc(n == 0 ? 1 : n);
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#pragma GCC diagnostic pop
+
+#if !defined(__SANITIZE_ADDRESS__)
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* malloc(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
+  return __libc_malloc(n);
+}
+#endif
+
+using namespace cdli::vem;
+using namespace cdli::vem::testing;
+using cdli::haptics::ContactSet;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+const Eigen::Isometry3d kI = Eigen::Isometry3d::Identity();
+
+std::array<Eigen::Isometry3d, 2> feet(const Eigen::Isometry3d& left, const Eigen::Isometry3d& right) {
+  return {left, right};
+}
+
+// The right foot parked in the air, far from everything, in tests about the left one.
+const Eigen::Isometry3d kAir = pose(Vec3(0.0, -0.3, 1.0));
+
+bool same_points(const ContactSet& a, const ContactSet& b) {
+  if (a.count != b.count || a.object_id != b.object_id || a.material.id != b.material.id) return false;
+  for (int i = 0; i < a.count; ++i) {
+    const auto& p = a.points[static_cast<std::size_t>(i)];
+    const auto& q = b.points[static_cast<std::size_t>(i)];
+    if (p.q_PF != q.q_PF || p.n_PF != q.n_PF || p.t_PF != q.t_PF || p.penetration_m != q.penetration_m) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+// GIVEN a still foot on the floor, queried at 200 Hz for 1 s THEN one full sample, then a
+// heartbeat every 10 ms carrying the same points and the same stamp (the query they come from),
+// a refresh (full, new stamp) every 100 ms, seq +1 per sample, and nothing in between.
+TEST(Vem, StillFootSendsOneFullSampleThenHeartbeats) {
+  for (const std::int64_t hold_ns : {std::int64_t{100} * kMs, std::int64_t{1'000'000} * kMs}) {
+    VemConfig cfg;
+    cfg.max_hold_ns = hold_ns;
+    Vem vem(shipped("floor.yaml"), cfg);
+    ASSERT_EQ(vem.period_ns(), 5 * kMs);
+    const Eigen::Isometry3d X = pose(Vec3(0.2, 0.15, -0.001));
+    ContactSet last_full;
+    std::int64_t last_sample = -1;
+    std::uint32_t seq = 0;
+    int fulls = 0;
+    int beats = 0;
+    for (int k = 0; k < 200; ++k) {
+      const std::int64_t t = k * 5 * kMs;
+      const VemOutput& o = vem.step(t, feet(X, kAir), kI);
+      if (!o.send[0]) {
+        EXPECT_EQ(o.kind[0], SampleKind::kNone);
+        EXPECT_LT(t - last_sample, 10 * kMs);
+        continue;
+      }
+      const ContactSet& s = o.set[0];
+      EXPECT_EQ(s.seq, ++seq);
+      EXPECT_EQ(s.foot, 0);
+      if (last_sample >= 0) {
+        EXPECT_LE(t - last_sample, 10 * kMs);
+      }
+      last_sample = t;
+      if (o.kind[0] == SampleKind::kFull) {
+        ++fulls;
+        EXPECT_EQ(s.stamp_ns, t);
+        EXPECT_EQ(s.count, 4);
+        if (fulls > 1) {
+          EXPECT_TRUE(same_points(s, last_full));
+        }
+        last_full = s;
+      } else {
+        ASSERT_EQ(o.kind[0], SampleKind::kHeartbeat);
+        ++beats;
+        EXPECT_TRUE(same_points(s, last_full));
+        EXPECT_EQ(s.stamp_ns, last_full.stamp_ns);
+      }
+    }
+    // 1 s: samples at 0, 10, ..., 990 ms; fulls at 0, 100, ..., 900 ms with the 100 ms refresh.
+    const int want_full = hold_ns == 100 * kMs ? 10 : 1;
+    EXPECT_EQ(fulls, want_full);
+    EXPECT_EQ(beats, 100 - want_full);
+    EXPECT_EQ(vem.stats().quiet[0], 100U);
+  }
+}
+
+// Irregular queries (4-5 ms apart, never later than the period): still a sample every <= 10 ms.
+TEST(Vem, HeartbeatHoldsUnderQueryJitter) {
+  Vem vem(shipped("floor.yaml"));
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<std::int64_t> gap(4 * kMs, 5 * kMs);
+  std::int64_t t = 0;
+  std::array<std::int64_t, 2> last{};
+  std::int64_t worst = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const VemOutput& o = vem.step(t, feet(pose(Vec3(0, 0.15, -0.001)), kAir), kI);
+    for (std::size_t f = 0; f < 2; ++f) {  // the right foot in the air: empty sets, same rule
+      if (o.send[f]) {
+        worst = std::max(worst, t - last[f]);
+        last[f] = t;
+      }
+    }
+    t += gap(rng);
+  }
+  EXPECT_LE(worst, 10 * kMs);
+  EXPECT_GT(vem.stats().quiet[0], 200U);  // the deadband does drop queries
+}
+
+// GIVEN a foot sinking 0.1 mm per query THEN a full sample exactly when the penetration moved
+// more than 0.5 mm from the last full one (a hand-run reference of the rule).
+TEST(Vem, PenetrationDeadband) {
+  VemConfig cfg;
+  cfg.max_hold_ns = std::int64_t{1'000'000} * kMs;
+  Vem vem(shipped("floor.yaml"), cfg);
+  double sent_b = -1.0;
+  int fulls = 0;
+  for (int k = 0; k < 60; ++k) {
+    const double b = 0.0002 + 1.1e-4 * k;  // 5 steps are 0.55 mm, 4 are 0.44: off the threshold
+    const VemOutput& o = vem.step(k * 5 * kMs, feet(pose(Vec3(0, 0.15, -b)), kAir), kI);
+    const bool want_full = sent_b < 0.0 || std::abs(b - sent_b) > cfg.deadband.penetration_m;
+    EXPECT_EQ(o.kind[0] == SampleKind::kFull, want_full) << k;
+    if (want_full) {
+      sent_b = b;
+      ++fulls;
+      EXPECT_NEAR(o.set[0].points[0].penetration_m, b, 1e-9);
+    }
+  }
+  EXPECT_EQ(fulls, 12);  // k = 0, 5, ..., 55
+}
+
+// GIVEN a foot sliding 0.5 mm per query over a stair nosing THEN the edge points move in G_PF and
+// a full sample goes out each time they moved beyond 2 mm; sliding on the flat tread sends none.
+TEST(Vem, PositionDeadbandAtAStairEdge) {
+  VemConfig cfg;
+  cfg.max_hold_ns = std::int64_t{1'000'000} * kMs;
+  Vem vem(shipped("demo.yaml"), cfg);
+  int fulls = 0;
+  double sent_x = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const double cx = 22.05 + 0.00045 * k;  // heel over the nosing, moving onto the tread
+    const VemOutput& o = vem.step(k * 5 * kMs, feet(pose(Vec3(cx, 0.15, 0.149)), kAir), kI);
+    const double edge_PF = 22.0 - cx;
+    const bool want = k == 0 || std::abs(edge_PF - sent_x) > cfg.deadband.position_m;
+    EXPECT_EQ(o.kind[0] == SampleKind::kFull, want) << k;
+    if (want) {
+      sent_x = edge_PF;
+      ++fulls;
+    }
+  }
+  EXPECT_EQ(fulls, 8);  // k = 0, 5, ..., 35: 2.25 mm is the first move beyond 2 mm
+  // Fully on the tread, sliding (the points stay at the sole's corners in G_PF): no full.
+  Vem flat(shipped("demo.yaml"), cfg);
+  for (int k = 0; k < 40; ++k) {
+    const VemOutput& o = flat.step(k * 5 * kMs, feet(pose(Vec3(22.2 + 0.001 * k, 0.15, 0.149)), kAir), kI);
+    EXPECT_EQ(o.kind[0] == SampleKind::kFull, k == 0) << k;
+  }
+}
+
+TEST(Vem, FootInTheAirSendsEmptySetsWithAKnownMaterial) {
+  Vem vem(shipped("mat.yaml"));
+  const VemOutput& o = vem.step(0, feet(kAir, kAir), kI);
+  for (int f = 0; f < 2; ++f) {
+    ASSERT_TRUE(o.send[static_cast<std::size_t>(f)]);
+    const ContactSet& s = o.set[static_cast<std::size_t>(f)];
+    EXPECT_EQ(s.count, 0);
+    EXPECT_EQ(s.object_id, 0U);
+    EXPECT_NE(vem.materials().find(s.material.id), nullptr);
+    EXPECT_EQ(o.bytes[static_cast<std::size_t>(f)], vem.sample_bytes(0));
+  }
+}
+
+// GIVEN the same world pose reached through different avatar transforms THEN the same set; and a
+// stance foot held still in the world while its platform washes back and the avatar moves on
+// sends heartbeats only.
+TEST(Vem, AvatarTransformMovesContactsConsistently) {
+  Vem a(shipped("demo.yaml"));
+  Vem b(shipped("demo.yaml"));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 40; ++k) {
+    const Eigen::Isometry3d world =
+        pose(Vec3(22.3 + 0.2 * u(rng), 0.1 * u(rng), 0.148), rpy_rad(0.01 * u(rng), 0.0, 0.3 * u(rng)));
+    Eigen::Isometry3d W = pose(Vec3(20.0 + u(rng), 0.2 * u(rng), 0.0), rpy_rad(0, 0, 0.5 * u(rng)));
+    const Eigen::Isometry3d lab = W.inverse() * world;
+    const VemOutput& oa = a.step(k * 20 * kMs, feet(world, kAir), kI);
+    const VemOutput& ob = b.step(k * 20 * kMs, feet(lab, kAir), W);
+    ASSERT_TRUE(oa.send[0] && ob.send[0]);
+    ASSERT_EQ(oa.set[0].count, ob.set[0].count);
+    ASSERT_GT(oa.set[0].count, 0);
+    // The same points, in whatever order (ties of depth and radius are broken by rounding).
+    for (int i = 0; i < oa.set[0].count; ++i) {
+      const auto& p = oa.set[0].points[static_cast<std::size_t>(i)];
+      int match = 0;
+      for (int j = 0; j < ob.set[0].count; ++j) {
+        const auto& q = ob.set[0].points[static_cast<std::size_t>(j)];
+        if ((p.q_PF - q.q_PF).norm() < 1e-9 && (p.n_PF - q.n_PF).norm() < 1e-9 &&
+            std::abs(p.penetration_m - q.penetration_m) < 1e-9) {
+          ++match;
+        }
+      }
+      EXPECT_EQ(match, 1) << k << " point " << i;
+    }
+  }
+  // Washout: the platform moves back at 1.2 m/s in the lab, the avatar forward as much.
+  Vem w(shipped("demo.yaml"));
+  int fulls = 0;
+  for (int k = 0; k < 100; ++k) {
+    const double s = 1.2 * 0.005 * k;
+    const Eigen::Isometry3d lab = pose(Vec3(0.3 - s, 0.15, 0.149));
+    const Eigen::Isometry3d W = pose(Vec3(22.0 + s, 0.0, 0.0));
+    const VemOutput& o = w.step(k * 5 * kMs, feet(lab, kAir), W);
+    if (o.kind[0] == SampleKind::kFull) ++fulls;
+    ASSERT_EQ(o.current[0].count, 4);
+  }
+  EXPECT_EQ(fulls, 5);  // the first and the 100 ms refreshes: the world pose never changed
+}
+
+TEST(Vem, BadInputsAreRejectedAndCounted) {
+  Vem vem(shipped("floor.yaml"));
+  const Eigen::Isometry3d good = pose(Vec3(0, 0.15, -0.001));
+  Eigen::Isometry3d nan = good;
+  nan.translation().x() = std::nan("");
+  Eigen::Isometry3d inf_rot = good;
+  inf_rot.linear()(0, 1) = INFINITY;
+  Eigen::Isometry3d sheared = good;
+  sheared.linear()(0, 1) = 0.3;
+  Eigen::Isometry3d mirrored = good;
+  mirrored.linear()(2, 2) = -1.0;
+
+  const VemOutput& o = vem.step(0, feet(nan, good), kI);
+  EXPECT_FALSE(o.send[0]);
+  EXPECT_EQ(o.kind[0], SampleKind::kRejected);
+  EXPECT_TRUE(o.send[1]);  // the other foot goes on
+  std::int64_t t = 5 * kMs;
+  for (const auto& bad : {inf_rot, sheared, mirrored}) {
+    EXPECT_FALSE(vem.step(t, feet(bad, good), kI).send[0]);
+    t += 5 * kMs;
+  }
+  EXPECT_EQ(vem.stats().rejected_input[0], 4U);
+  Eigen::Isometry3d W = kI;
+  W.translation().z() = std::nan("");
+  const VemOutput& both = vem.step(t, feet(good, good), W);
+  EXPECT_EQ(both.count(), 0);
+  EXPECT_EQ(vem.stats().rejected_input[1], 1U);
+  // Time going back is refused as well; the first good query after all that is a full sample.
+  EXPECT_TRUE(vem.step(t, feet(good, good), kI).send[0]);
+  EXPECT_FALSE(vem.step(t - kMs, feet(good, good), kI).send[0]);
+  EXPECT_EQ(vem.stats().rejected_input[0], 6U);
+}
+
+// GIVEN a 300-byte budget THEN only the points that fit (the sizes by the real serializer).
+TEST(Vem, ByteBudgetCapsThePoints) {
+  cdli::haptics::WireStorage st;
+  cdli_haptics_msg_ContactSet wire{};
+  std::array<std::uint32_t, 9> size{};
+  for (int n = 0; n <= 8; ++n) {
+    ContactSet s;
+    s.count = n;
+    cdli::haptics::to_wire(s, st, wire);
+    size[static_cast<std::size_t>(n)] = cdli::haptics::serialized_size(wire);
+  }
+  EXPECT_LE(size[8], 512U);
+  Vem full(shipped("terrain.yaml"));
+  EXPECT_EQ(full.max_points(), 8);
+  VemConfig cfg;
+  cfg.budget_bytes = 300;
+  Vem small(shipped("terrain.yaml"), cfg);
+  int fit = 0;
+  while (fit < 8 && size[static_cast<std::size_t>(fit + 1)] <= 300U) ++fit;
+  EXPECT_EQ(small.max_points(), fit);
+  EXPECT_LT(fit, 8);
+  const VemOutput& o = small.step(0, feet(pose(Vec3(0.3, 0.1, 0.0), rpy_rad(0, 0, 0.4)), kAir), kI);
+  EXPECT_EQ(o.set[0].count, fit);
+  EXPECT_LE(o.bytes[0], 300U);
+  EXPECT_EQ(small.stats().points_capped[0], 1U);
+}
+
+// Every sample of a walk over the demo scene and the terrain passes the host's own validation
+// (haptics::ContactInbox with the VEM's material table) and its measured size is the real one.
+TEST(Vem, EverySampleIsAcceptedByTheHost) {
+  for (const char* name : {"demo.yaml", "terrain.yaml", "mat.yaml"}) {
+    const Scene scene = shipped(name);
+    Vem vem(scene);
+    cdli::haptics::ContactInbox inbox[2] = {cdli::haptics::ContactInbox(0), cdli::haptics::ContactInbox(1)};
+    const World& w = vem.world();
+    std::uint64_t sent = 0;
+    const int n = cases() * 3;
+    for (int k = 0; k < n; ++k) {
+      std::array<Eigen::Isometry3d, 2> lab;
+      for (int f = 0; f < 2; ++f) {
+        const double x = (std::string(name) == "demo.yaml" ? 21.5 : 0.0) + 0.004 * k + 0.3 * f;
+        const double y = f == 0 ? 0.15 : -0.15;
+        GroundHit g;
+        const double z = w.ground(x, y, g) ? g.z_m : 0.0;
+        // A gait-like bob: in and out of contact, up to 8 mm deep, with a small pitch.
+        const double phase = 0.05 * k + 3.0 * f;
+        lab[static_cast<std::size_t>(f)] =
+            pose(Vec3(x, y, z + 0.012 * std::sin(phase) + 0.004), rpy_rad(0.0, 0.08 * std::cos(phase), 0.0));
+      }
+      const VemOutput& o = vem.step(k * 5 * kMs, lab, kI);
+      for (int f = 0; f < 2; ++f) {
+        if (!o.send[static_cast<std::size_t>(f)]) continue;
+        cdli::haptics::WireStorage st;
+        cdli_haptics_msg_ContactSet wire{};
+        cdli::haptics::to_wire(o.set[static_cast<std::size_t>(f)], st, wire);
+        EXPECT_EQ(cdli::haptics::serialized_size(wire), o.bytes[static_cast<std::size_t>(f)]);
+        EXPECT_LE(o.bytes[static_cast<std::size_t>(f)], 512U);
+        const auto r = inbox[f].offer(wire, vem.materials());
+        EXPECT_EQ(r, cdli::haptics::Reject::kNone) << name << " " << k << ": " << cdli::haptics::to_string(r);
+        ++sent;
+      }
+    }
+    EXPECT_EQ(inbox[0].accepted() + inbox[1].accepted(), sent);
+    if (std::string(name) == "demo.yaml") {
+      EXPECT_GT(vem.stats().depth_clamped[1], 0U);  // the toe kicked into a riser: clamped, still valid
+    }
+  }
+}
+
+TEST(Vem, StepAllocatesNothing) {
+  Vem demo(shipped("demo.yaml"));
+  Vem terrain(shipped("terrain.yaml"));
+  const int n = cases();
+  auto walk = [&](int k) {
+    const double s = 0.002 * k;
+    (void)demo.step(k * 5 * kMs, feet(pose(Vec3(22.0 + s, 0.15, 0.148)), pose(Vec3(22.4 + s, -0.15, 0.296))), kI);
+    (void)terrain.step(k * 5 * kMs,
+                       feet(pose(Vec3(0.2 + s, 0.1, 0.01), rpy_rad(0, 0.02, s)), pose(Vec3(0.5 + s, -0.1, 0.0))), kI);
+  };
+  walk(0);  // ODE's per-thread data exists after the constructor; the first query is counted too
+  g_allocs = 0;
+  g_counting = true;
+  for (int k = 1; k < n; ++k) walk(k);
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_GT(terrain.stats().full[0], 0U);
+}
+
+// Two VEMs fed the same random walk give bit-identical samples.
+TEST(Vem, Deterministic) {
+  Vem a(shipped("terrain.yaml"));
+  Vem b(shipped("terrain.yaml"));
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int compared = 0;
+  for (int k = 0; k < cases(); ++k) {
+    std::array<Eigen::Isometry3d, 2> lab;
+    for (auto& x : lab)
+      x = pose(Vec3(1.0 + u(rng), 0.8 * u(rng), 0.02 * u(rng)), rpy_rad(0.05 * u(rng), 0.05 * u(rng), u(rng)));
+    const VemOutput& oa = a.step(k * 5 * kMs, lab, kI);
+    const VemOutput& ob = b.step(k * 5 * kMs, lab, kI);
+    for (std::size_t f = 0; f < 2; ++f) {
+      ASSERT_EQ(oa.send[f], ob.send[f]);
+      if (!oa.send[f]) continue;
+      EXPECT_EQ(oa.set[f].seq, ob.set[f].seq);
+      EXPECT_EQ(oa.set[f].stamp_ns, ob.set[f].stamp_ns);
+      EXPECT_TRUE(same_points(oa.set[f], ob.set[f]));
+      compared += oa.set[f].count;
+    }
+  }
+  EXPECT_GT(compared, cases());
+}
+
+TEST(Vem, RateIsClampedToAtLeast100Hz) {
+  VemConfig cfg;
+  cfg.rate_hz = 50.0;
+  EXPECT_EQ(Vem(shipped("floor.yaml"), cfg).period_ns(), 10 * kMs);
+  cfg.rate_hz = 400.0;
+  EXPECT_EQ(Vem(shipped("floor.yaml"), cfg).period_ns(), 2'500'000);
+}
