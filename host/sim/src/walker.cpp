@@ -203,6 +203,8 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     };
     if (!fs.initialised || ph.stance != fs.stance) {
       fs.switch_t_s = fs.initialised ? t_s : -1e9;
+      fs.from = fs.last_out;
+      fs.switch_law_pending = true;
       fs.stance = ph.stance;
       fs.initialised = true;
       if (!ph.stance) {
@@ -251,9 +253,15 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
                             w_d, pk);
     }
     const Wrench& now_law = ph.stance ? stance_law : swing_law;
-    const Wrench& old_law = ph.stance ? swing_law : stance_law;
     const double b = cfg_.transition_s > 0.0 ? smoothstep((t_s - fs.switch_t_s) / cfg_.transition_s) : 1.0;
-    fo.wrench_G = b * now_law + (1.0 - b) * old_law;
+    // The new law plus the fading offset between the old phase's last wrench and the new law at
+    // the switch: continuous at the switch, and the new law's own rate of change is kept.
+    if (fs.switch_law_pending) {
+      fs.from -= now_law;
+      fs.switch_law_pending = false;
+    }
+    fo.wrench_G = now_law + (1.0 - b) * fs.from;
+    fs.last_out = fo.wrench_G;
     fo.gait_wrench_G = ph.stance ? gait_G : Wrench::Zero();
     fo.support = ph.stance ? support : 1.0;
     if (ph.stance) {

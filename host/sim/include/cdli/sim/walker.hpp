@@ -22,7 +22,9 @@
 //    instead of pushing the platform to the floor. A soft floor sinking less than sink_start_m
 //    is not affected.
 //  - Transitions (heel strike, lift-off): over `transition_s` the wrench blends (smoothstep) from
-//    the old phase's law to the new one's; the gait wrench is zero at both ends of a stance.
+//    the last wrench of the old phase to the new phase's law (the new law plus their difference
+//    at the switch, faded out), so the new law's own rate is kept; the gait wrench is zero at
+//    both ends of a stance.
 //  - Start: the stance gait wrench ramps in over `start_ramp_s`.
 //  - Bad input (a non-finite or non-rotation pose, twist, time, dt, transform or terrain value):
 //    that foot's wrench is zero, the phase state is held, `bad_input` is set and counted.
@@ -65,7 +67,7 @@ struct WalkerConfig {
   double stance_D_N_s_m{300.0};
   double sink_start_m{0.05};
   double sink_full_m{0.15};
-  double transition_s{0.03};
+  double transition_s{0.04};
   double start_ramp_s{0.5};
   double wrench_scale{1.0};
   // Loop time of the gait at t_s = 0; NaN: the gait's double_support_start_s().
@@ -130,7 +132,10 @@ class Walker {
   struct FootState {
     bool initialised{false};
     bool stance{false};
-    double switch_t_s{-1e9};  // time of the last phase change
+    double switch_t_s{-1e9};                  // time of the last phase change
+    mech::Wrench from{mech::Wrench::Zero()};  // offset: old phase's last wrench - new law
+    bool switch_law_pending{false};
+    mech::Wrench last_out{mech::Wrench::Zero()};
     Swing swing;
     double last_ground_z{0.0};
   };
