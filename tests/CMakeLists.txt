@@ -13,6 +13,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt AND TARGET cdli_con
   add_subdirectory(control)
 endif()
 add_subdirectory(rt)
+add_subdirectory(dds)
 
 # The mechanism in software (the simulator issue); last, so that it sees every host library.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
