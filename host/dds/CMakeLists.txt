@@ -1,0 +1,10 @@
+# SPDX-License-Identifier: Apache-2.0
+# cdli_dds: the live system's topics (host/idl/Machine.idl), their QoS table and a DDS node.
+find_package(CycloneDDS 0.10 REQUIRED)
+idlc_generate(TARGET cdli_machine_idl FILES ${CMAKE_SOURCE_DIR}/host/idl/Machine.idl WARNINGS no-implicit-extensibility)
+add_library(cdli_dds STATIC src/node.cpp)
+target_include_directories(cdli_dds PUBLIC include)
+# idlc's generated Machine.h as a system header: not ours to lint.
+target_include_directories(cdli_dds SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(cdli_dds PUBLIC cdli_machine_idl CycloneDDS::ddsc)
+cdli_host(cdli_dds)
