@@ -8,7 +8,7 @@ packages=(
   make git g++ gcc cmake ninja-build pkg-config clang clang-format clang-tidy libclang-rt-14-dev
   # libraries
   libgtest-dev libgmock-dev googletest libbenchmark-dev libeigen3-dev libyaml-cpp-dev
-  cyclonedds-dev cyclonedds-tools libode-dev nlohmann-json3-dev rt-tests
+  cyclonedds-dev cyclonedds-tools libode-dev nlohmann-json3-dev rt-tests libssl-dev
   # tools the tests and reports use
   gnuplot-nox can-utils iproute2 python3 bc
   # the SocketCAN VM: qemu under TCG, Debian's own kernel with the CAN modules, busybox as init
