@@ -245,3 +245,96 @@ TEST(ContactSet, ValidationRejectsAndCounts) {
   EXPECT_EQ(inbox.rejected(), 5U);
   EXPECT_EQ(inbox.last_good().seq, 5U);  // the last good set is kept
 }
+
+// A restarted VEM counts seq from 0 again. GIVEN a stream that reached seq 50, WHEN the VEM
+// restarts (seq 0, 1, 2, ... with stamps after the last good one) THEN the first sets are held
+// and counted, the third consistent one is adopted, the stream flows again and the restart is
+// counted; an old set delayed in the network (old seq, old stamp) stays stale; a second
+// publisher interleaved with a live stream is never adopted.
+TEST(ContactSet, VemRestartIsAdoptedAfterConsistentSetsNotAReorderedOne) {
+  MaterialTable mt;
+  ASSERT_TRUE(mt.put(rigid_floor()));
+  ContactSet s = sole_set(rigid_floor(), 0.001);
+  WireStorage ws;
+  cdli_haptics_msg_ContactSet w;
+  ContactInbox inbox(0);
+  auto offer = [&](std::uint32_t seq, std::int64_t stamp_ns) {
+    s.seq = seq;
+    s.stamp_ns = stamp_ns;
+    to_wire(s, ws, w);
+    return inbox.offer(w, mt);
+  };
+  const std::int64_t ms = 1000000;
+  for (std::uint32_t q = 1; q <= 50; ++q) ASSERT_EQ(offer(q, q * 10 * ms), Reject::kNone);
+  EXPECT_EQ(offer(40, 400 * ms), Reject::kStale);  // reordered: old seq, old stamp
+  // The VEM restarts 300 ms after its last set.
+  EXPECT_EQ(offer(0, 800 * ms), Reject::kRestartPending);
+  EXPECT_EQ(offer(1, 810 * ms), Reject::kRestartPending);
+  EXPECT_EQ(offer(2, 820 * ms), Reject::kNone);
+  EXPECT_EQ(inbox.restarts(), 1U);
+  EXPECT_EQ(inbox.rejected(Reject::kRestartPending), 2U);
+  EXPECT_EQ(inbox.last_good().seq, 2U);
+  ContactSet got;
+  ASSERT_TRUE(inbox.take(got));
+  EXPECT_EQ(got.seq, 2U);
+  EXPECT_EQ(offer(3, 830 * ms), Reject::kNone);    // and it flows
+  EXPECT_EQ(offer(49, 500 * ms), Reject::kStale);  // the dead stream's late set: older stamp
+
+  // A second publisher counting from 0 while the first one is alive: every accepted set of the
+  // live stream breaks the candidate run, so the intruder is never adopted.
+  ContactInbox live(0);
+  auto offer_to = [&](ContactInbox& box, std::uint32_t seq, std::int64_t stamp_ns) {
+    s.seq = seq;
+    s.stamp_ns = stamp_ns;
+    to_wire(s, ws, w);
+    return box.offer(w, mt);
+  };
+  ASSERT_EQ(offer_to(live, 100, 1000 * ms), Reject::kNone);
+  for (int k = 1; k <= 20; ++k) {
+    const std::int64_t t = (1000 + 10 * k) * ms;
+    EXPECT_EQ(offer_to(live, static_cast<std::uint32_t>(k), t), Reject::kRestartPending);
+    EXPECT_EQ(offer_to(live, static_cast<std::uint32_t>(100 + k), t + ms), Reject::kNone);
+  }
+  EXPECT_EQ(live.restarts(), 0U);
+  EXPECT_EQ(live.last_good().seq, 120U);
+}
+
+// End to end: the VEM dies while a person stands, the watchdog freezes and holds, the VEM
+// restarts from seq 0, the inbox adopts the new stream and the operator's reset is accepted.
+TEST(VemWatchdog, RestartedVemIsAdoptedAndTheResetAccepted) {
+  MaterialTable mt;
+  ASSERT_TRUE(mt.put(rigid_floor()));
+  ContactSet s = sole_set(rigid_floor(), 0.001);
+  WireStorage ws;
+  cdli_haptics_msg_ContactSet w;
+  ContactInbox inbox(0);
+  FootHaptics foot(0);
+  PlatformState st;
+  st.h_a_PF(2) = -700.0;
+  std::uint32_t seq = 0;
+  bool reset_done = false;
+  for (int k = 0; k < 1000; ++k) {
+    const double t = k * 1e-3;
+    if (k % 10 == 0 && (k < 200 || k >= 500)) {  // dead from 0.2 s to 0.5 s, then restarted
+      if (k == 500) seq = 0;
+      s.seq = seq++;
+      s.stamp_ns = static_cast<std::int64_t>(k) * 1000000;
+      to_wire(s, ws, w);
+      (void)inbox.offer(w, mt);
+    }
+    ContactSet got;
+    const bool fresh = inbox.take(got);
+    const FootCycleOutput& o = foot.step(t, fresh ? &got : nullptr, st, Vec6::Zero(), 1e-3);
+    if (k == 400) {
+      EXPECT_TRUE(o.vem.freeze && o.vem.hold_admittance);
+    }
+    if (k == 515) {
+      EXPECT_FALSE(foot.watchdog().reset(t));  // restart not confirmed yet
+    }
+    if (k == 530 && !reset_done) reset_done = foot.watchdog().reset(t);
+  }
+  EXPECT_EQ(inbox.restarts(), 1U);
+  EXPECT_TRUE(reset_done);
+  EXPECT_EQ(foot.watchdog().state(), VemState::kLive);
+  EXPECT_EQ(inbox.last_good().seq, 49U);  // 50 sets of the new stream, the first two held
+}

@@ -70,6 +70,8 @@ const char* to_string(Reject r) {
       return "wrong foot";
     case Reject::kStale:
       return "stale sequence number";
+    case Reject::kRestartPending:
+      return "restarted VEM, not yet confirmed";
     case Reject::kCount:
       break;
   }
@@ -155,7 +157,28 @@ Reject ContactInbox::offer(const cdli_haptics_msg_ContactSet& wire, const Materi
   Reject r = validate(wire, materials, foot_, limits_, s);
   // Wrap-safe "newer than": the VEM's counter may wrap after 2^32 sets.
   if (r == Reject::kNone && have_seq_ && static_cast<std::int32_t>(wire.seq - last_good_.seq) <= 0) {
+    if (wire.stamp_ns > last_good_.stamp_ns) {
+      // Behind in seq, ahead in time: a reordered old set cannot be newer than the last good one,
+      // so this is a restarted VEM (or a second publisher). Confirm it over a few sets.
+      const bool continues = restart_run_ > 0 && static_cast<std::int32_t>(wire.seq - restart_seq_) > 0 &&
+                             wire.stamp_ns > restart_stamp_ns_;
+      restart_run_ = continues ? restart_run_ + 1 : 1;
+      restart_seq_ = wire.seq;
+      restart_stamp_ns_ = wire.stamp_ns;
+      if (restart_run_ >= limits_.restart_confirm_sets) {
+        restart_run_ = 0;
+        restarts_.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        r = Reject::kRestartPending;
+      }
+    } else {
+      r = Reject::kStale;
+    }
+  } else if (r == Reject::kNone && have_seq_ && wire.stamp_ns < last_good_.stamp_ns) {
+    // Ahead in seq but behind in time: a late set of a stream that has since been replaced.
     r = Reject::kStale;
+  } else if (r == Reject::kNone) {
+    restart_run_ = 0;  // the current stream is alive: no restart
   }
   if (r != Reject::kNone) {
     rejected_[static_cast<std::size_t>(r)].fetch_add(1, std::memory_order_relaxed);

@@ -68,7 +68,8 @@ enum class Reject : std::uint8_t {
   kOutOfRange,       // a point farther than the limit from the F/T origin
   kUnknownMaterial,  // material id not in the table, or the table not yet received
   kWrongFoot,
-  kStale,  // seq not newer than the last accepted one
+  kStale,           // seq not newer than the last accepted one
+  kRestartPending,  // a restarted VEM's set (seq behind, stamp ahead), held until the restart is confirmed
   kCount
 };
 const char* to_string(Reject r);
@@ -77,6 +78,11 @@ struct ValidationLimits {
   double unit_tol{1e-3};  // float32 normals are unit within this
   double max_penetration_m{0.10};
   double max_point_distance_m{0.5};
+  // A VEM that restarts counts seq from 0 again. Its sets are behind in seq but ahead in time
+  // (stamp_ns is on the host's monotonic clock, which a process restart does not reset): after
+  // this many such sets in a row, each newer than the one before in seq and stamp, with no set of
+  // the old stream accepted in between, the new stream is adopted (and counted).
+  int restart_confirm_sets{3};
 };
 
 // Checks a wire set and converts it. Pure: no state, no allocation.
@@ -129,12 +135,17 @@ class ContactInbox {
     return rejected_[static_cast<std::size_t>(r)].load(std::memory_order_relaxed);
   }
   [[nodiscard]] const ContactSet& last_good() const { return last_good_; }  // DDS thread only
+  [[nodiscard]] std::uint64_t restarts() const { return restarts_.load(std::memory_order_relaxed); }
 
  private:
   std::uint8_t foot_;
   ValidationLimits limits_;
   bool have_seq_{false};
   ContactSet last_good_{};
+  int restart_run_{0};  // consecutive sets of a candidate restarted stream
+  std::uint32_t restart_seq_{0};
+  std::int64_t restart_stamp_ns_{0};
+  std::atomic<std::uint64_t> restarts_{0};
   LatestValue<ContactSet> slot_{};
   std::atomic<std::uint64_t> accepted_{0};
   std::atomic<std::uint64_t> rejected_total_{0};
