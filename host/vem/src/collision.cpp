@@ -32,7 +32,7 @@ void set_rotation(dGeomID g, const Mat3& R) {
   dGeomSetRotation(g, m);
 }
 
-constexpr int kOdeBuffer = 64;
+constexpr int kOdeBuffer = 128;
 
 // 2D convex hull (Andrew's monotone chain) of pts[0..n) into hull (indices); returns its size.
 int convex_hull(const std::array<Eigen::Vector2d, kMaxRawContacts>& pts, int n, std::array<int, kMaxRawContacts>& order,
@@ -148,7 +148,7 @@ void World::collide(const FootBox& foot, const Eigen::Isometry3d& world_from_PF,
       constexpr double kMargin = 1e-3;
       bool apart = false;
       for (int a = 0; a < 3; ++a) {
-        const auto lo = static_cast<std::size_t>(2 * a);
+        const auto lo = 2 * static_cast<std::size_t>(a);
         apart = apart || c[a] + ext[a] < g.aabb[lo] - kMargin || c[a] - ext[a] > g.aabb[lo + 1] + kMargin;
       }
       if (apart) continue;
@@ -307,7 +307,8 @@ int select_points(const RawContacts& raw, std::uint32_t object_id, const Eigen::
           drop = i;
         }
       }
-      for (int i = drop; i + 1 < hn; ++i) ring[static_cast<std::size_t>(i)] = ring[static_cast<std::size_t>(i + 1)];
+      if (drop < 0) break;
+      for (int i = drop; i + 1 < hn; ++i) ring[static_cast<std::size_t>(i)] = ring[static_cast<std::size_t>(i) + 1];
       --hn;
     }
     for (int i = 0; i < hn; ++i) {

@@ -46,8 +46,8 @@ struct GroundHit {
 
 class World {
  public:
-  // ode_contacts: what one dCollide call may return per geom pair (1..64).
-  explicit World(const Scene& scene, int ode_contacts = 32);
+  // ode_contacts: what one dCollide call may return per geom pair (1..128).
+  explicit World(const Scene& scene, int ode_contacts = 64);
   ~World();
   World(const World&) = delete;
   World& operator=(const World&) = delete;

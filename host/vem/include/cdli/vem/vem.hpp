@@ -47,7 +47,7 @@ struct VemConfig {
   SelectConfig select{};
   std::uint32_t budget_bytes{512};  // serialized ContactSet (XCDR2 + header)
   double max_penetration_m{0.099};  // deeper is clamped: the host refuses beyond 0.10 m (float32 on the wire)
-  int ode_contacts{32};             // per dCollide call
+  int ode_contacts{64};             // per dCollide call: 32 saturates on ~4 % of terrain poses, losing patch area
 };
 
 enum class SampleKind : std::uint8_t { kNone = 0, kFull, kHeartbeat, kRejected };
