@@ -34,12 +34,14 @@ using NullSpace = Eigen::Matrix<double, kCables, 2>;
 
 // The reduced problem in scaled space sigma = S tau.
 struct Reduced {
-  Tensions s;                            // sqrt(g)
-  Tensions lo, hi;                       // scaled bounds
-  NullSpace N;                           // orthonormal null space of W S^-1
-  Eigen::Matrix<double, kCables, 6> Q1;  // range part of the QR of (W S^-1)^T
-  Eigen::Matrix<double, 6, 6> R;         // upper triangular
-  std::array<bool, kCables> eq{};        // tau_min == tau_max
+  Tensions s;       // sqrt(g)
+  Tensions lo, hi;  // scaled bounds
+  NullSpace N;      // orthonormal null space of W S^-1
+  // The QR of (W S^-1)^T, kept as Householder reflectors: applying them to the 2 null-space
+  // columns and to each particular solution costs a quarter of forming the 8x8 Q.
+  Eigen::HouseholderQR<Eigen::Matrix<double, kCables, 6>> qr;
+  Eigen::Matrix<double, 6, 6> R;   // upper triangular
+  std::array<bool, kCables> eq{};  // tau_min == tau_max
   int n_eq{0};
 };
 
@@ -48,13 +50,14 @@ bool reduce(const OtdProblem& p, Reduced& r) {
   r.lo = r.s.cwiseProduct(p.tau_min);
   r.hi = r.s.cwiseProduct(p.tau_max);
   Eigen::Matrix<double, kCables, 6> M = (p.W * r.s.cwiseInverse().asDiagonal()).transpose();
-  const Eigen::HouseholderQR<Eigen::Matrix<double, kCables, 6>> qr(M);
-  const Eigen::Matrix<double, kCables, kCables> Q = qr.householderQ();
-  r.R = qr.matrixQR().topRows<6>().triangularView<Eigen::Upper>();
+  r.qr.compute(M);
+  r.R = r.qr.matrixQR().topRows<6>().triangularView<Eigen::Upper>();
   const double rmax = r.R.diagonal().cwiseAbs().maxCoeff();
   if (!(rmax > 0.0) || r.R.diagonal().cwiseAbs().minCoeff() < 1e-10 * rmax) return false;  // singular pose
-  r.Q1 = Q.leftCols<6>();
-  r.N = Q.rightCols<2>();
+  NullSpace E = NullSpace::Zero();
+  E(6, 0) = 1.0;
+  E(7, 1) = 1.0;
+  r.N.noalias() = r.qr.householderQ() * E;
   const double eq_tol = otd_feasibility_tol(p);
   r.n_eq = 0;
   for (int i = 0; i < kCables; ++i) {
@@ -65,9 +68,12 @@ bool reduce(const OtdProblem& p, Reduced& r) {
 }
 
 Tensions particular(const Reduced& r, const Wrench& h) {
-  // (W S^-1) = R^T Q1^T, minimum-norm solution sigma_p = Q1 R^-T h.
-  const Wrench y = r.R.transpose().triangularView<Eigen::Lower>().solve(h);
-  return r.Q1 * y;
+  // (W S^-1) = R^T Q1^T, minimum-norm solution sigma_p = Q1 R^-T h = Q [R^-T h; 0].
+  Tensions y = Tensions::Zero();
+  y.head<6>() = r.R.transpose().triangularView<Eigen::Lower>().solve(h);
+  Tensions out;
+  out.noalias() = r.qr.householderQ() * y;
+  return out;
 }
 
 // ---- the polygon ----
