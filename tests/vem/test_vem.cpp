@@ -96,6 +96,7 @@ TEST(Vem, StillFootSendsOneFullSampleThenHeartbeats) {
     std::uint32_t seq = 0;
     int fulls = 0;
     int beats = 0;
+    std::int64_t repeats = 0;
     for (int k = 0; k < 200; ++k) {
       const std::int64_t t = k * 5 * kMs;
       const VemOutput& o = vem.step(t, feet(X, kAir), kI);
@@ -119,11 +120,12 @@ TEST(Vem, StillFootSendsOneFullSampleThenHeartbeats) {
           EXPECT_TRUE(same_points(s, last_full));
         }
         last_full = s;
+        repeats = 0;
       } else {
         ASSERT_EQ(o.kind[0], SampleKind::kHeartbeat);
         ++beats;
         EXPECT_TRUE(same_points(s, last_full));
-        EXPECT_EQ(s.stamp_ns, last_full.stamp_ns);
+        EXPECT_EQ(s.stamp_ns, last_full.stamp_ns + (++repeats));  // the query's time, +1 ns per repeat
       }
     }
     // 1 s: samples at 0, 10, ..., 990 ms; fulls at 0, 100, ..., 900 ms with the 100 ms refresh.
@@ -417,4 +419,41 @@ TEST(Vem, RateIsClampedToAtLeast100Hz) {
   EXPECT_EQ(Vem(shipped("floor.yaml"), cfg).period_ns(), 10 * kMs);
   cfg.rate_hz = 400.0;
   EXPECT_EQ(Vem(shipped("floor.yaml"), cfg).period_ns(), 2'500'000);
+}
+
+// GIVEN a still foot and a VEM that restarts (a new instance: seq from 1 again, later stamps)
+// THEN the host's inbox adopts the new stream at its third sample (20 ms after the first), because
+// stamps strictly increase even across heartbeats of held points.
+TEST(Vem, RestartedVemIsAdoptedByTheHostWithAStillFoot) {
+  const Scene scene = shipped("floor.yaml");
+  cdli::haptics::ContactInbox inbox(0);
+  const Eigen::Isometry3d X = pose(Vec3(0.2, 0.15, -0.001));
+  auto offer = [&](const VemOutput& o, const Vem& v) {
+    cdli::haptics::WireStorage st;
+    cdli_haptics_msg_ContactSet wire{};
+    cdli::haptics::to_wire(o.set[0], st, wire);
+    return inbox.offer(wire, v.materials());
+  };
+  std::int64_t t = 0;
+  {
+    Vem first(scene);
+    for (int k = 0; k < 400; ++k, t += 5 * kMs) {
+      const VemOutput& o = first.step(t, feet(X, kAir), kI);
+      if (o.send[0]) {
+        ASSERT_EQ(offer(o, first), cdli::haptics::Reject::kNone);
+      }
+    }
+  }
+  t += 200 * kMs;  // the restart takes a while
+  Vem second(scene);
+  int samples = 0;
+  int accepted_after = -1;
+  for (int k = 0; k < 40 && accepted_after < 0; ++k, t += 5 * kMs) {
+    const VemOutput& o = second.step(t, feet(X, kAir), kI);
+    if (!o.send[0]) continue;
+    ++samples;
+    if (offer(o, second) == cdli::haptics::Reject::kNone) accepted_after = samples;
+  }
+  EXPECT_EQ(accepted_after, 3);
+  EXPECT_EQ(inbox.restarts(), 1U);
 }

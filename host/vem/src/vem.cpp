@@ -123,15 +123,20 @@ const VemOutput& Vem::step(std::int64_t now_ns, const std::array<Eigen::Isometry
     const haptics::Material* m = materials_.find(obj != nullptr ? obj->material_id : st.idle_material);
     cur.material = m != nullptr ? *m : haptics::Material{};
 
-    const bool full = !st.have_sent || changed(cur, st.sent) || now_ns - st.sent.stamp_ns >= cfg_.max_hold_ns;
+    const bool full = !st.have_sent || changed(cur, st.sent) || now_ns - st.full_ns >= cfg_.max_hold_ns;
     // A heartbeat is due when the next query would come later than heartbeat_ns after the last sample.
     const bool beat = st.have_sent && now_ns - st.last_sample_ns + period_ns_ > cfg_.heartbeat_ns;
     if (full) {
       st.sent = cur;
+      st.full_ns = now_ns;
       st.have_sent = true;
       out_.kind[k] = SampleKind::kFull;
       ++stats_.full[k];
     } else if (beat) {
+      // The held points keep their query's stamp, plus 1 ns per repeat: stamps then strictly
+      // increase along the stream, which the host's restart detection requires (ContactInbox),
+      // while the pose the host anchors them at (1 ms history) stays that of the query.
+      ++st.sent.stamp_ns;
       out_.kind[k] = SampleKind::kHeartbeat;
       ++stats_.heartbeats[k];
     } else {

@@ -15,9 +15,10 @@
 // What goes out (docs/vem.md, "Deadband"): per foot, a *full* sample when the selected points
 // changed beyond the deadband since the last full one (new object, new count, or a point moved,
 // turned or sank more than its threshold), or when the last full one is max_hold_ns old; else a
-// *heartbeat* at least every heartbeat_ns: the last full sample again (same points, same stamp:
-// the stamp is the time of the collision query the points come from, so the host's proxy anchors
-// them at the platform pose they were computed for), a new seq. Between those, nothing. An empty
+// *heartbeat* at least every heartbeat_ns: the last full sample again (same points; the stamp is
+// that of the collision query the points come from, plus 1 ns per repeat, so the host's proxy
+// anchors them at the platform pose they were computed for and stamps still strictly increase),
+// a new seq. Between those, nothing. An empty
 // set (count 0) says "touching nothing". haptics::FootHaptics replaces its set by every sample it
 // receives, so a sample always carries the whole point set.
 //
@@ -95,6 +96,7 @@ class Vem {
   struct FootState {
     bool have_sent{false};
     std::int64_t last_sample_ns{0};
+    std::int64_t full_ns{0};  // query time of the last full sample
     std::int64_t last_query_ns{0};
     bool have_query{false};
     std::uint32_t seq{0};
