@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <new>
+#include <numbers>
 #include <thread>
 
 #include "cdli/haptics/contact_dds.hpp"
@@ -162,6 +163,102 @@ TEST(Washout, KeepsTheWalkerNearTheCentre) {
               w.world_from_lab().translation().x());
   EXPECT_LT(worst_mean, 0.3);
   EXPECT_GT(w.world_from_lab().translation().x(), 20.0);  // the avatar walked on
+}
+
+// A walker turning at 0.5 rad/s (29 deg/s, a circle of 1.6 m) while walking at 0.8 m/s, 0.55 s
+// steps, each foot placed turned ahead by half a step's turn. The yaw washout must keep both
+// platforms within the +-15 deg yaw limit with a bounded angular acceleration, the walker near
+// the centre, and world_from_lab must carry the avatar along the walker's own path: its heading
+// and position match the path integrated independently from the walking speed and turn rate.
+namespace {
+
+struct TurnRun {
+  double max_yaw_rad{0.0};
+  double max_dw_rad_s2{0.0};
+  double worst_mean_m{0.0};
+  double turned_rad{0.0};
+  double heading_err_rad{0.0};
+  double pos_err_m{0.0};
+};
+
+TurnRun turning_walker(const WashoutConfig& cfg) {
+  Washout w(cfg);
+  const double dt = 1e-3, step_T = 0.55, L = 0.55, half_width = 0.1;
+  using V2 = Eigen::Vector2d;
+  auto dir = [](double a) { return V2(std::cos(a), std::sin(a)); };
+  V2 body(0.0, 0.0);
+  double psi_b = 0.0;  // the body's heading in the lab
+  std::array<V2, 2> p{V2(0.0, half_width), V2(0.0, -half_width)};
+  std::array<double, 2> yaw{0.0, 0.0};
+  double heading_world = 0.0;  // the oracle: the walker's path in the world
+  V2 pos_world(0.0, 0.0);
+  double max_yaw = 0.0, max_dw = 0.0, w_prev = 0.0, worst_mean = 0.0, mean_acc = 0.0;
+  int n = 0;
+  const int steps = 30000;
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * dt;
+    const double speed = 0.8 * std::min(1.0, t);
+    const double turn = 0.5 * std::clamp((t - 1.0) / 2.0, 0.0, 1.0);
+    const auto st = static_cast<std::size_t>(static_cast<int>(t / step_T) % 2);
+    const std::size_t sw = 1 - st;
+    std::array<WashoutFoot, 2> f{};
+    for (std::size_t i = 0; i < 2; ++i) f[i] = WashoutFoot{p[i], i == st ? 650.0 : 0.0, yaw[i]};
+    const WashoutOutput o = w.step(f, dt);
+    max_dw = std::max(max_dw, std::abs(o.belt_yaw_rate_rad_s - w_prev) / dt);
+    w_prev = o.belt_yaw_rate_rad_s;
+    // The stance foot rides its platform; the body walks from it, carried with it.
+    p[st] += o.v_cmd_G[st] * dt;
+    yaw[st] += o.yaw_rate_cmd_rad_s[st] * dt;
+    const V2 r = body - o.walker_G;
+    const V2 carried = -o.belt_v_G + o.belt_yaw_rate_rad_s * V2(r.y(), -r.x());
+    body += (speed * dir(psi_b) + carried) * dt;
+    psi_b += (turn - o.belt_yaw_rate_rad_s) * dt;
+    // The swing foot swings from behind to ahead of the body, turning from the stance foot's
+    // yaw to half a step's turn ahead of the body.
+    const double phase = std::fmod(t, step_T) / step_T;
+    const double side = sw == 0 ? 1.0 : -1.0;
+    p[sw] = body + (phase - 0.5) * L * dir(psi_b) + side * half_width * dir(psi_b + std::numbers::pi / 2.0);
+    yaw[sw] = psi_b + (phase - 0.5) * turn * step_T;
+    heading_world += turn * dt;
+    pos_world += speed * dir(heading_world) * dt;
+    max_yaw = std::max({max_yaw, std::abs(yaw[0]), std::abs(yaw[1])});
+    mean_acc += body.norm();
+    if (++n == 1100) {
+      if (t > 5.0) worst_mean = std::max(worst_mean, mean_acc / n);
+      mean_acc = 0.0;
+      n = 0;
+    }
+  }
+  const Eigen::Isometry3d& W = w.world_from_lab();
+  const double yaw_W = std::atan2(W.linear()(1, 0), W.linear()(0, 0));
+  const double heading_err = std::remainder(yaw_W + psi_b - heading_world, 2.0 * std::numbers::pi);
+  const Vec3 avatar = W * Vec3(body.x(), body.y(), 0.0);
+  const double pos_err = (avatar.head<2>() - pos_world).norm();
+  return {max_yaw, max_dw, worst_mean, heading_world, heading_err, pos_err};
+}
+
+}  // namespace
+
+TEST(Washout, TurningWalkerStaysWithinTheYawLimitAndTheAvatarTurns) {
+  const WashoutConfig cfg;
+  const TurnRun r = turning_walker(cfg);
+  WashoutConfig no_yaw = cfg;
+  no_yaw.yaw_stiffness_1_s2 = no_yaw.yaw_damping_1_s = 0.0;
+  const TurnRun without = turning_walker(no_yaw);
+  std::printf(
+      "yaw washout, turning 0.5 rad/s at 0.8 m/s: max platform yaw %.1f deg (%.0f deg without yaw washout), max belt "
+      "angular acceleration %.2f rad/s^2, worst stride-mean walker offset %.3f m; avatar turned %.1f rad, heading "
+      "error %.2e rad, position error %.2e m\n",
+      r.max_yaw_rad * 180.0 / std::numbers::pi, without.max_yaw_rad * 180.0 / std::numbers::pi, r.max_dw_rad_s2,
+      r.worst_mean_m, r.turned_rad, r.heading_err_rad, r.pos_err_m);
+  const double limit = 15.0 * std::numbers::pi / 180.0;
+  EXPECT_GT(without.max_yaw_rad, limit);  // the turn leaves the platforms' range without it
+  EXPECT_LT(r.max_yaw_rad, limit);
+  EXPECT_LE(r.max_dw_rad_s2, cfg.yaw_accel_max_rad_s2 * (1.0 + 1e-9));
+  EXPECT_LT(r.worst_mean_m, 0.3);
+  EXPECT_GT(r.turned_rad, 10.0);
+  EXPECT_LT(std::abs(r.heading_err_rad), 1e-6);
+  EXPECT_LT(r.pos_err_m, 0.01);  // 22 m walked on a circle
 }
 
 TEST(ContactDds, SampleSizeAndLoopbackRoundTripWithRejections) {
