@@ -68,8 +68,9 @@ inline PlatformInputs inputs_at(const mech::PlatformModel& pm, const mech::Pose&
   const mech::Lengths rho = oracle_lengths(pm, pose);
   for (int i = 0; i < mech::kCables; ++i) {
     ReelInput& r = in.reels[static_cast<std::size_t>(i)];
-    r.length_m = rho(i);
+    // What the encoder reads: the unstretched cable at 100 N, k = EA / x.
     r.tension_N = 100.0;
+    r.length_m = rho(i) / (1.0 + r.tension_N / machine().reel.cable_EA_N);
     r.state = protocol::ReelState::kActive;
     r.valid = true;
   }

@@ -26,6 +26,12 @@ const char* to_string(StopPhase p) noexcept {
 
 namespace {
 
+SequencerConfig with_cable(SequencerConfig c, const mech::Machine& m, const PlatformControllerConfig& pc) {
+  // Homing and the DKP must agree on what a reel's length means (unstretched, from the encoder).
+  c.cable_EA_N = pc.elastic_correction ? m.reel.cable_EA_N : 0.0;
+  return c;
+}
+
 std::array<double, kReelsPerPlatform> home_lengths(const mech::Machine& m, int k) {
   mech::Kinematics kin;
   const mech::PlatformModel& pm = m.platform[static_cast<std::size_t>(k)];
@@ -50,8 +56,9 @@ MachineController::MachineController(const mech::Machine& machine, std::array<Re
       cfg_(cfg),
       links_(links),
       pc_{{PlatformController(machine, 0, cfg.platform), PlatformController(machine, 1, cfg.platform)}},
-      seq_{{Sequencer({links[0], links[1]}, home_lengths(machine, 0), cfg.sequencer),
-            Sequencer({links[2], links[3]}, home_lengths(machine, 1), cfg.sequencer)}},
+      seq_{{Sequencer({links[0], links[1]}, home_lengths(machine, 0), with_cable(cfg.sequencer, machine, cfg.platform)),
+            Sequencer({links[2], links[3]}, home_lengths(machine, 1),
+                      with_cable(cfg.sequencer, machine, cfg.platform))}},
       washout_(cfg.washout) {
   // The home pose must hold the platform with margin (self-test): the OTD of its weight there.
   for (int k = 0; k < 2; ++k) {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cdli/control/platform_controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace cdli::control {
@@ -42,6 +43,7 @@ PlatformController::PlatformController(const mech::Machine& machine, int platfor
       pm_(machine.platform[static_cast<std::size_t>(platform & 1)]),
       tau_min_N_(machine.tension_min_N),
       tau_max_N_(machine.tension_max_N),
+      cable_EA_N_(machine.reel.cable_EA_N),
       cfg_(cfg),
       foot_(index_, with_model(cfg.haptics, pm_)) {
   cfg_.haptics = with_model(cfg.haptics, pm_);
@@ -149,7 +151,8 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   mech::Lengths rho;
   for (int i = 0; i < kCables; ++i) {
     const ReelInput& r = in.reels[static_cast<std::size_t>(i)];
-    rho(i) = r.length_m;
+    const double t_N = std::isfinite(r.tension_N) ? std::max(0.0, r.tension_N) : 0.0;
+    rho(i) = (cfg_.elastic_correction && cable_EA_N_ > 0.0) ? r.length_m * (1.0 + t_N / cable_EA_N_) : r.length_m;
     if (!r.valid) o.flags |= kFlagReelStale;
     const bool latched = r.state == protocol::ReelState::kTimeout || r.state == protocol::ReelState::kFault ||
                          r.state == protocol::ReelState::kEStop;
@@ -201,7 +204,17 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
       accel.tail<3>() = omega_dot;
     }
   }
-  if (!imu_used) o.flags |= kFlagImuInvalid;
+  if (!imu_used) {
+    o.flags |= kFlagImuInvalid;
+    if (cfg_.imu_acceleration) {
+      // No IMU this cycle: twice-differentiated DKP poses are noise (0.1 mm of jitter is
+      // 100 m/s^2 at 1 kHz), so the inertia compensation leaves out the accelerations rather
+      // than feed that noise to the cables; the velocity terms stay.
+      a_cm.setZero();
+      omega_dot.setZero();
+      accel.setZero();
+    }
+  }
 
   // 3. The foot's action, sensor axes -> G_PF about the F/T origin (the G_PF origin).
   Wrench h_a_PF = last_h_a_PF_;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cdli/control/sequencer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -218,8 +219,14 @@ SeqRequest Sequencer::step() {
           fail("left PRETENSION while homing", n);
           return req;
         }
-        if (std::abs(r->status.length_m - home_m_[n]) > cfg_.home_tol_m || !sent_[n]) {
-          command_pending(Command::kSetLengthOffset, n, static_cast<std::int32_t>(std::lround(home_m_[n] * 1e6)));
+        // The reel's encoder counts unstretched cable: at tension T the geometric length rho is
+        // x (1 + T / EA) (k = EA / x), so the offset is the unstretched length at home.
+        const double t_N = std::max(0.0, static_cast<double>(r->status.tension_N));
+        const double x_m = cfg_.cable_EA_N > 0.0 ? home_m_[n] / (1.0 + t_N / cfg_.cable_EA_N) : home_m_[n];
+        if (!sent_[n]) homed_m_[n] = x_m;
+        if (std::abs(r->status.length_m - homed_m_[n]) > cfg_.home_tol_m || !sent_[n]) {
+          homed_m_[n] = x_m;
+          command_pending(Command::kSetLengthOffset, n, static_cast<std::int32_t>(std::lround(x_m * 1e6)));
           if (waiting < 0) waiting = n;
         }
       }

@@ -3,7 +3,7 @@
 // The 1 kHz cycle of one platform, in the order of ARCHITECTURE.md "Data through one host
 // cycle": DKP from the 8 homed cable lengths (warm start, bounded iterations; a failure or a
 // branch jump holds the last good pose and raises a flag), twist by second-order differences
-// over the measured period, accelerations from the IMU (seed 2.3; the pose differences when the
+// over the measured period, accelerations from the IMU (seed 2.3; left out, flagged, while the
 // IMU is invalid), the foot's haptic cycle (haptics::FootHaptics), weight (2) and inertia (1)
 // compensation -> h_c, limits (wrench magnitude, soft walls at the workspace box, velocity), and
 // the OTD (3) with tension bounds shrunk by a margin. An infeasible wrench is scaled toward the
@@ -38,7 +38,7 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 // One reel's decoded status as the cycle sees it.
 struct ReelInput {
-  double length_m{0.0};  // homed cable length (ReelStatus.length_m)
+  double length_m{0.0};  // homed cable length (ReelStatus.length_m): unstretched, from the encoder
   double tension_N{0.0};
   double velocity_m_s{0.0};
   protocol::ReelState state{protocol::ReelState::kBoot};
@@ -69,7 +69,7 @@ enum Flag : std::uint32_t {
   kFlagFtInvalid = 1U << 5U,        // no fresh F/T reading: the last good one is used
   kFlagFtRejected = 1U << 6U,       // a non-finite F/T reading: counted, not used
   kFlagFtOverLimit = 1U << 7U,      // the measured wrench is beyond the limits: not rendered
-  kFlagImuInvalid = 1U << 8U,       // accelerations from the pose differences
+  kFlagImuInvalid = 1U << 8U,       // no IMU sample: no acceleration in the compensation
   kFlagContactRejected = 1U << 9U,  // a contact set with non-finite values or a bad count
   kFlagWrenchLimited = 1U << 10U,   // h_o scaled down to the force/moment limit
   kFlagSoftWall = 1U << 11U,        // a soft wall pushes back
@@ -104,8 +104,13 @@ struct PlatformControllerConfig {
   LimitsConfig limits{};
   double otd_margin_N{5.0};  // the OTD works in [tau_min + margin, tau_max - margin]
   double nominal_dt_s{1e-3};
-  double max_dt_s{0.05};        // a longer measured period is not plausible
-  bool imu_acceleration{true};  // false: accelerations from the pose differences
+  double max_dt_s{0.05};  // a longer measured period is not plausible
+  // True: accelerations from the IMU, and none (flagged) when it is invalid. False: from the
+  // second differences of the DKP poses (exact on smooth motion, noisy on measured lengths).
+  bool imu_acceleration{true};
+  // The reels measure unstretched cable (encoder); the DKP needs the geometric length,
+  // rho = l (1 + T / EA) at the measured tension T (k = EA / l). False: rho = l.
+  bool elastic_correction{true};
   // The safety hold (a controlled stop): a PD on the pose at the moment the hold began, in every
   // DOF (admittance), replacing h_o after a blend of hold_blend_s.
   double hold_kp_N_m{3.0e4};
@@ -182,6 +187,7 @@ class PlatformController {
   mech::PlatformModel pm_;
   double tau_min_N_;
   double tau_max_N_;
+  double cable_EA_N_;
   PlatformControllerConfig cfg_;
   haptics::FootHaptics foot_;
   mech::MotionEstimator motion_{};

@@ -8,9 +8,10 @@
 //   3. kArming: Arm to every IDLE reel until all are in PRETENSION (they hold tau_min; the
 //      setpoint watchdog starts, so from here the caller sends setpoints every cycle in mode
 //      kHoldMinimum);
-//   4. kHoming: with the platform in its fixture at `home`, SetLengthOffset(rho_i(home) in um)
-//      to every reel (the firmware takes the current encoder position as that length), until
-//      every status reports its home length within home_tol_m;
+//   4. kHoming: with the platform in its fixture at `home`, SetLengthOffset(rho_i(home) in um,
+//      less the cable's elastic stretch at its measured tension) to every reel (the firmware
+//      takes the current encoder position as that length), until every status reports that
+//      length within home_tol_m;
 //   5. kTracking: the caller now sends track-mode setpoints; done when all 8 are ACTIVE.
 // kNodesReady, kArmed and kActive are milestones: the sequence stops at the one its caller
 // asked for (start/resume `until`) and goes on from there when resumed, so the host state
@@ -50,6 +51,9 @@ struct SequencerConfig {
   std::uint32_t home_cycles{200};
   std::uint32_t track_cycles{200};
   double home_tol_m{5e-5};
+  // The encoder measures the unstretched cable; the home length is geometric. With EA > 0 the
+  // offset sent is rho_home / (1 + T / EA) with T the reel's measured tension (k = EA / L).
+  double cable_EA_N{0.0};
 };
 
 // What the caller must send this cycle besides the sequencer's own commands.
@@ -90,6 +94,7 @@ class Sequencer {
 
   std::array<ReelLink*, 2> links_;
   std::array<double, kReelsPerPlatform> home_m_{};
+  std::array<double, kReelsPerPlatform> homed_m_{};  // the offset last sent
   SequencerConfig cfg_;
   SeqPhase phase_{SeqPhase::kOff};
   SeqPhase until_{SeqPhase::kActive};

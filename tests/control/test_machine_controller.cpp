@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: Apache-2.0
+// MachineController on 16 real firmware reels (4 in-memory buses): SELF_TEST -> READY -> ARMED ->
+// ACTIVE through the reels' own state machines; a cable cut on one reel stops that platform in
+// a controlled way (hold, ramp to tau_min, disarm) while the other keeps tracking; the e-stop
+// latches every reel; the whole run allocates nothing after construction.
+#include <gtest/gtest.h>
+
+#include "alloc_counter.hpp"
+#include "cdli/control/machine_controller.hpp"
+#include "common.hpp"
+#include "fw_machine.hpp"
+
+using namespace cdli;
+using namespace cdli::control;
+using namespace cdli::control::testing;
+using protocol::ReelState;
+
+namespace {
+
+MachineControllerConfig no_sensors() {
+  MachineControllerConfig c;
+  c.require_sensors = false;  // the firmware rig has no F/T or IMU node
+  return c;
+}
+
+struct Rig {
+  FwMachine m;
+  MachineController mc;
+  double t{0.0};
+  explicit Rig(const std::string& tag)
+      : m(tag, 2),
+        mc(machine(), {m.links[0].get(), m.links[1].get(), m.links[2].get(), m.links[3].get()}, no_sensors()) {}
+  const MachineOutputs& cycle() {
+    t += 1e-3;
+    const MachineOutputs& o = mc.step(t, 1e-3, {nullptr, nullptr});
+    m.step_reels();
+    return o;
+  }
+  bool run_until(HostState s, int max_cycles) {
+    for (int k = 0; k < max_cycles; ++k) {
+      if (cycle().state == s) return true;
+    }
+    return mc.state() == s;
+  }
+  void to_active() {
+    ASSERT_TRUE(run_until(HostState::kReady, 500)) << mc.reason();
+    ASSERT_TRUE(mc.arm());
+    ASSERT_TRUE(run_until(HostState::kArmed, 500)) << mc.reason() << " / " << mc.sequencer(0).failure();
+    ASSERT_TRUE(mc.activate());
+    ASSERT_TRUE(run_until(HostState::kActive, 500)) << mc.reason() << " / " << mc.sequencer(0).failure();
+  }
+};
+
+}  // namespace
+
+TEST(MachineController, SixteenFirmwareReels_SelfTestReadyArmedActiveAndTheyTrackTheOtd) {
+  Rig r("ctl-mc-a");
+  EXPECT_EQ(r.mc.state(), HostState::kBoot);
+  EXPECT_FALSE(r.mc.arm());  // refused before READY
+  r.to_active();
+  for (int i = 0; i < 300; ++i) (void)r.cycle();
+  EXPECT_EQ(r.mc.state(), HostState::kActive);
+  for (int p = 0; p < 2; ++p) {
+    const PlatformReport& rep = r.mc.output().platform[static_cast<std::size_t>(p)];
+    EXPECT_EQ(rep.hazards, 0U) << "platform " << p;
+    EXPECT_EQ(rep.mode, protocol::SetpointMode::kTrack);
+    for (int n = 0; n < 8; ++n) {
+      EXPECT_EQ(r.m.reel(p, n).ctl->state(), ReelState::kActive) << "platform " << p << " reel " << n;
+      // The reel tracks what the OTD asked for.
+      EXPECT_NEAR(r.m.reel(p, n).plant.tension_N(), rep.setpoints_N(n), 30.0) << "platform " << p << " reel " << n;
+      EXPECT_GE(rep.setpoints_N(n), machine().tension_min_N);
+      EXPECT_LE(rep.setpoints_N(n), machine().tension_max_N);
+    }
+  }
+}
+
+TEST(MachineController, ACutCable_StopsItsPlatformInAControlledWayWhileTheOtherTracks) {
+  Rig r("ctl-mc-b");
+  r.to_active();
+  for (int i = 0; i < 100; ++i) (void)r.cycle();
+  const double cut_t = r.t;
+  r.m.reel(0, 3).plant.cut_cable();
+  double detected = -1.0;
+  double fault_t = -1.0;  // the reel latched its fault (seen after the cycle's reel step)
+  Tensions prev = r.mc.output().platform[0].setpoints_N;
+  double worst_ramp_step = 0.0;
+  bool saw_hold = false, saw_ramp = false, saw_disarm = false;
+  for (int i = 0; i < 3000 && r.mc.output().platform[0].stop != StopPhase::kStopped; ++i) {
+    const MachineOutputs& o = r.cycle();
+    if (fault_t < 0.0 && r.m.reel(0, 3).ctl->state() == ReelState::kFault) fault_t = r.t;
+    const PlatformReport& rep = o.platform[0];
+    if (detected < 0.0 && rep.stop != StopPhase::kNone) {
+      detected = rep.first_hazard_s;
+      std::printf("[ figure ] stop at %.1f ms: hazards 0x%x, reel 3 state %d faults 0x%x dkp %s\n", (r.t - cut_t) * 1e3,
+                  rep.hazards, static_cast<int>(r.mc.inputs(0).reels[3].state), r.mc.inputs(0).reels[3].faults,
+                  mech::to_string(r.mc.platform(0).output().dkp_status));
+    }
+    saw_hold = saw_hold || rep.stop == StopPhase::kHold;
+    saw_disarm = saw_disarm || rep.stop == StopPhase::kDisarm;
+    if (rep.stop == StopPhase::kRamp) {
+      saw_ramp = true;
+      worst_ramp_step = std::max(worst_ramp_step, (prev - rep.setpoints_N).maxCoeff());
+    }
+    if (rep.setpoints_sent) {
+      for (int n = 0; n < 8; ++n) {
+        EXPECT_GE(rep.setpoints_N(n), machine().tension_min_N);
+        EXPECT_LE(rep.setpoints_N(n), machine().tension_max_N);
+      }
+      prev = rep.setpoints_N;
+    }
+  }
+  const MachineOutputs& o = r.mc.output();
+  ASSERT_EQ(o.platform[0].stop, StopPhase::kStopped);
+  EXPECT_EQ(o.state, HostState::kSafeStop);
+  EXPECT_NE(o.platform[0].hazards & (kHazReelFault | kHazDkp), 0U);
+  EXPECT_TRUE(saw_hold && saw_ramp && saw_disarm);
+  EXPECT_LE(worst_ramp_step, 2000.0 * 1e-3 + 1e-9);  // the configured ramp
+  ASSERT_GE(detected, 0.0);
+  ASSERT_GE(fault_t, 0.0);
+  // The host stops the platform no later than one cycle after the reel reports its fault; on
+  // this rig it is earlier: the slack cable winds in, its length no longer fits a rigid pose,
+  // and the DKP fails 5 cycles in a row (kHazDkp). At the weight-hold tensions (~35 N) the reel
+  // itself sees a slack cable (tension-low), not a cut (that needs >= 150 N commanded).
+  const double host_ms = (detected - cut_t) * 1e3;
+  const double reel_ms = (fault_t - cut_t) * 1e3;
+  EXPECT_LE(host_ms, reel_ms + 2.0 + 1e-9);
+  std::printf("[ figure ] cable cut: host stop %.1f ms, reel fault %.1f ms after the cut\n", host_ms, reel_ms);
+  EXPECT_EQ(r.m.reel(0, 3).ctl->state(), ReelState::kFault);
+  for (int n = 0; n < 8; ++n) {
+    if (n != 3) {
+      EXPECT_EQ(r.m.reel(0, n).ctl->state(), ReelState::kIdle) << "reel " << n;  // disarmed, braked
+    }
+    EXPECT_EQ(r.m.reel(1, n).ctl->state(), ReelState::kActive) << "right reel " << n;  // untouched
+  }
+  EXPECT_EQ(o.platform[1].stop, StopPhase::kNone);
+  EXPECT_EQ(o.platform[1].mode, protocol::SetpointMode::kTrack);
+  EXPECT_FALSE(r.mc.arm());  // refused until reset
+}
+
+TEST(MachineController, EStop_LatchesEveryReelAndResetReturnsToSelfTest) {
+  Rig r("ctl-mc-c");
+  r.to_active();
+  r.mc.estop();
+  for (int i = 0; i < 20; ++i) (void)r.cycle();
+  EXPECT_EQ(r.mc.state(), HostState::kEStop);
+  for (int p = 0; p < 2; ++p) {
+    for (int n = 0; n < 8; ++n) EXPECT_EQ(r.m.reel(p, n).ctl->state(), ReelState::kEStop);
+  }
+  ASSERT_TRUE(r.mc.reset());
+  EXPECT_EQ(r.mc.state(), HostState::kSelfTest);
+  // The reels' e-stop is a latched state: arming again clears it (the sequencer's clearing).
+  ASSERT_TRUE(r.run_until(HostState::kReady, 500)) << r.mc.reason();
+  ASSERT_TRUE(r.mc.arm());
+  ASSERT_TRUE(r.run_until(HostState::kArmed, 500)) << r.mc.sequencer(0).failure();
+}
+
+TEST(MachineController, TheWholeRunFromBootToAStopAllocatesNothing) {
+  Rig r("ctl-mc-d");
+  const int extra = quick() ? 1000 : 8000;
+  g_counting = true;
+  ASSERT_TRUE(r.run_until(HostState::kReady, 500));
+  ASSERT_TRUE(r.mc.arm());
+  ASSERT_TRUE(r.run_until(HostState::kArmed, 500));
+  ASSERT_TRUE(r.mc.activate());
+  ASSERT_TRUE(r.run_until(HostState::kActive, 500));
+  for (int i = 0; i < extra; ++i) (void)r.cycle();
+  r.mc.stop();
+  for (int i = 0; i < 1500; ++i) (void)r.cycle();
+  g_counting = false;
+  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_EQ(r.mc.output().platform[0].stop, StopPhase::kStopped);
+  EXPECT_EQ(r.mc.output().platform[1].stop, StopPhase::kStopped);
+  EXPECT_GT(r.mc.output().cycle, static_cast<std::uint64_t>(extra));
+}
