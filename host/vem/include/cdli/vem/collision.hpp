@@ -4,7 +4,8 @@
 // set carries. ODE (libode-dev, double precision) answers dCollide on each object's geoms; the
 // points come back in G_PF on the foot's own surface with the object's outward normal.
 // Allocation-free after construction (fixed arrays); ODE's per-thread collision data is set
-// up for the constructing thread, and once on the first call from any other thread.
+// up for the constructing thread, and once on the first call from any other thread. A World (and
+// a Vem) is used by one thread at a time: collide() moves its own foot and ray geoms.
 #include <array>
 #include <cstdint>
 #include <vector>
