@@ -58,6 +58,6 @@ target_link_libraries(cdli-otd PRIVATE cdli_mechanics nlohmann_json::nlohmann_js
 cdli_host(cdli-otd)
 
 # The lockstep SIL (issue 7 section 4); after sim, on top of every host library.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sil/CMakeLists.txt AND TARGET cdli_sim)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sil/CMakeLists.txt AND TARGET cdli_sim AND TARGET cdli_control AND TARGET cdli_vem)
   add_subdirectory(sil)
 endif()

@@ -24,6 +24,7 @@ sil::FaultOutcome run_fault(const std::string& text, std::array<bool, 16>* activ
   const std::string perr = sil::parse_fault(text, f);
   EXPECT_EQ(perr, "");
   sil::SilConfig cfg;
+  cfg.host = sil::HostKind::kStatic;
   cfg.duration_s = kRun_s;
   cfg.faults.push_back(f);
   std::string err;

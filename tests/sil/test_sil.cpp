@@ -21,6 +21,7 @@ std::unique_ptr<sil::Sil> make(const sil::SilConfig& cfg) {
 
 TEST(Sil, GivenStaticSetpointsWhenStandingThenAllSixteenReelsActiveAndPlatformsHoldHome) {
   sil::SilConfig cfg;
+  cfg.host = sil::HostKind::kStatic;
   cfg.duration_s = 1.0;
   auto s = make(cfg);
   ASSERT_TRUE(s);
@@ -38,6 +39,7 @@ TEST(Sil, GivenStaticSetpointsWhenStandingThenAllSixteenReelsActiveAndPlatformsH
 
 TEST(Sil, GivenTheSameSeedWhenRunTwiceThenBitIdenticalTensionTraceAndSummary) {
   sil::SilConfig cfg;
+  cfg.host = sil::HostKind::kStatic;
   cfg.duration_s = 0.5;
   cfg.seed = 42U;
   auto a = make(cfg);

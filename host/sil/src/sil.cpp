@@ -6,14 +6,19 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <optional>
 
 #include "can/can_backends.hpp"
+#include "cdli/control/machine_controller.hpp"
 #include "cdli/mechanics/compensation.hpp"
 #include "cdli/mechanics/kinematics.hpp"
 #include "cdli/mechanics/otd.hpp"
 #include "cdli/sil/bus_host.hpp"
 #include "cdli/sil/fault_port.hpp"
 #include "cdli/sil/sil_hal.hpp"
+#include "cdli/sim/walker.hpp"
+#include "cdli/vem/vem.hpp"
 #include "core/param_store.hpp"
 #include "core/reel_controller.hpp"
 
@@ -100,6 +105,42 @@ struct Sil::Impl {
   std::array<std::unique_ptr<can::CanPort>, kBuses> sensor_ports;
   std::array<std::unique_ptr<SensorNode>, kBuses> sensors;
   std::array<mech::Tensions, 2> setpoints{};
+  // Controller mode.
+  std::array<std::unique_ptr<control::ReelLink>, kBuses> links;
+  std::unique_ptr<control::MachineController> mc;
+  std::unique_ptr<vem::Vem> vem;
+  std::unique_ptr<sim::Walker> walker;
+  Eigen::Isometry3d scene_from_world{Eigen::Isometry3d::Identity()};  // lab height of the ground
+  struct PendingSet {
+    double due_s{0.0};
+    haptics::ContactSet set{};
+  };
+  static constexpr std::size_t kSetQueue = 32U;
+  std::array<std::array<PendingSet, kSetQueue>, 2> set_q{};
+  std::array<std::size_t, 2> set_head{};
+  std::array<std::size_t, 2> set_count{};
+  std::array<haptics::ContactSet, 2> handed{};
+  double next_vem_s{0.0};
+  double t_active_s{-1.0};
+  double fixture_release{1.0};  // 1: the homing fixture holds the platforms; ramps to 0 after ACTIVE
+  sim::WalkerOutput wout{};
+  bool walking{false};
+  double walk_t0_s{0.0};
+  mech::Vec3 avatar0{mech::Vec3::Zero()};
+  std::array<mech::Tensions, 2> last_sp{};
+  std::array<haptics::ClassVector, 2> last_classes{};
+  bool have_last_sp{false};
+  double swing_sq[2]{0.0, 0.0};
+  double swing_n[2]{0.0, 0.0};
+  double walker_sum[2]{0.0, 0.0};
+  double walker_n{0.0};
+  double pen_sum[2]{0.0, 0.0};
+  double pen_n[2]{0.0, 0.0};
+  double wrench_sq[2]{0.0, 0.0};
+  double wrench_n{0.0};
+  std::array<mech::Wrench, 2> applied{};  // the foot's own wrench last applied (truth)
+  std::array<mech::Wrench, 2>
+      fixture{};  // the homing fixture's wrench last applied  // the foot wrench last applied to the plant (truth)
   std::array<bool, 2> stop{false, false};
   std::array<double, 2> stop_since_s{-1.0, -1.0};
   std::uint32_t step_us{100U};
@@ -180,10 +221,7 @@ struct Sil::Impl {
   }
 
   [[nodiscard]] mech::Wrench foot_wrench(int k) const {
-    mech::Wrench w = mech::Wrench::Zero();
-    if (now_s() >= cfg.foot_wrench_from_s) {
-      w = cfg.foot_wrench_G[static_cast<std::size_t>(k)];
-    }
+    mech::Wrench w = load_wrench(k);
     for (std::size_t i = 0; i < outcomes.size(); ++i) {
       const FaultSpec& f = outcomes[i].spec;
       if (!active_fault[i] || (f.platform != k)) continue;
@@ -234,6 +272,57 @@ struct Sil::Impl {
     }
   }
 
+  // What the host has seen of reel r's trouble (empty: nothing).
+  [[nodiscard]] std::string host_sees(int r) const {
+    const int b = bus_of(r);
+    const int k = r / 8;
+    if (cfg.host == HostKind::kStatic) {
+      const BusHost& h = *hosts[static_cast<std::size_t>(b)];
+      const ReelView& v = h.reel((r % 8) % 4);
+      if (v.age_cycles > 3U) return "status of reel " + std::to_string(r) + " stale";
+      if (v.status.faults != 0U || latched(v.status.state)) {
+        return "reel " + std::to_string(r) + " reports " + fault_bits(v.status.faults);
+      }
+      if (h.rx_stats().rejected() > host_rejected_at_inject[static_cast<std::size_t>(b)]) {
+        return "rejected frames counted on bus " + std::to_string(b);
+      }
+      return {};
+    }
+    const control::ReelLink& l = *links[static_cast<std::size_t>(b)];
+    const control::ReelFeedback& fb = l.reel(static_cast<std::uint8_t>(r % 8));
+    const control::PlatformReport& pr = mc->output().platform[static_cast<std::size_t>(k)];
+    if (pr.hazards_now != 0U) return "hazard " + hazard_names(pr.hazards_now) + " on platform " + std::to_string(k);
+    if (fb.status_age > 3U && fb.status_age != control::kNeverSeen)
+      return "status of reel " + std::to_string(r) + " stale";
+    if (fb.status.faults != 0U || latched(fb.status.state)) {
+      return "reel " + std::to_string(r) + " reports " + fault_bits(fb.status.faults);
+    }
+    if (l.rx_stats().rejected() > host_rejected_at_inject[static_cast<std::size_t>(b)]) {
+      return "rejected frames counted on bus " + std::to_string(b);
+    }
+    return {};
+  }
+
+  static std::string hazard_names(std::uint16_t h) {
+    static const char* const kNames[] = {"reel-fault", "reel-silent", "dkp",    "otd",      "vem-silent",
+                                         "wrench",     "workspace",   "sensor", "operator", "sequence"};
+    std::string out;
+    for (unsigned i = 0; i < 10U; ++i) {
+      if ((h & (1U << i)) != 0U) out += std::string(out.empty() ? "" : "+") + kNames[i];
+    }
+    return out;
+  }
+
+  [[nodiscard]] std::string stop_text(int k) const {
+    if (cfg.host == HostKind::kStatic) {
+      return stop[static_cast<std::size_t>(k)] ? "platform " + std::to_string(k) + " controlled stop (hold tau_min)"
+                                               : std::string{};
+    }
+    const control::PlatformReport& pr = mc->output().platform[static_cast<std::size_t>(k)];
+    if (pr.stop == control::StopPhase::kNone) return {};
+    return "platform " + std::to_string(k) + " controlled stop (" + control::to_string(pr.stop) + ")";
+  }
+
   void observe_faults() {
     const double t = now_s();
     for (auto& o : outcomes) {
@@ -256,23 +345,17 @@ struct Sil::Impl {
         }
       }
       if (o.host_detect_s < 0.0) {
-        for (int r = first; r < first + count; ++r) {
-          const int b = bus_of(r);
-          const BusHost& h = *hosts[static_cast<std::size_t>(b)];
-          const ReelView& v = h.reel((r % 8) % 4);
-          const bool rej = h.rx_stats().rejected() > host_rejected_at_inject[static_cast<std::size_t>(b)];
-          if (v.status.faults != 0U || latched(v.status.state) || v.age_cycles > 3U || rej) {
-            o.host_detect_s = t - o.spec.t_s;
-            const int k = r / 8;
-            o.host_reaction =
-                std::string(v.age_cycles > 3U ? "status of reel " + std::to_string(r) + " stale"
-                            : (v.status.faults != 0U || latched(v.status.state))
-                                ? "reel " + std::to_string(r) + " reports " + fault_bits(v.status.faults)
-                                : "rejected frames counted on bus " + std::to_string(b)) +
-                (stop[static_cast<std::size_t>(k)] ? "; platform " + std::to_string(k) + " controlled stop" : "");
-            break;
-          }
+        std::string why;
+        for (int r = first; r < first + count && why.empty(); ++r) why = host_sees(r);
+        if (!why.empty()) {
+          o.host_detect_s = t - o.spec.t_s;
+          o.host_reaction = why;
         }
+      }
+      if (!o.host_reaction.empty() && o.host_reaction.find("stop") == std::string::npos) {
+        // Append the reaction once it follows the detection.
+        const int k = (first / 8);
+        if (stop_text(k).size() > 0U) o.host_reaction += "; " + stop_text(k);
       }
       for (int r = 0; r < kReels; ++r) {
         const double T = plant->tension_N(r / 8, r % 8);
@@ -318,7 +401,11 @@ struct Sil::Impl {
 
   void record() {
     bool all = true;
-    for (const auto& h : hosts) all = all && h->all_active_once();
+    if (cfg.host == HostKind::kStatic) {
+      for (const auto& h : hosts) all = all && h->all_active_once();
+    } else {
+      all = t_active_s >= 0.0 && fixture_release <= 0.0;
+    }
     if (all && t_running_s < 0.0) t_running_s = now_s();
     const bool running = t_running_s >= 0.0;
     for (int r = 0; r < kReels; ++r) {
@@ -361,22 +448,266 @@ struct Sil::Impl {
         row.command_N[static_cast<std::size_t>(r)] = reels[static_cast<std::size_t>(r)]->ctl->snapshot().command_N;
       }
       for (int k = 0; k < 2; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
         for (int a = 0; a < 3; ++a) {
-          row.p_m[static_cast<std::size_t>(k * 3 + a)] = static_cast<float>(plant->state(k).p(a));
+          const auto i = static_cast<std::size_t>(k * 3 + a);
+          row.p_m[i] = static_cast<float>(plant->state(k).p(a));
+          row.p_d_m[i] = walking ? static_cast<float>(wout.foot[ku].desired.p(a)) : row.p_m[i];
+          row.force_N[i] = static_cast<float>(applied[ku](a));
+          row.h_r_N[i] = mc ? static_cast<float>(mc->platform(k).output().h_r_G(a)) : 0.0F;
         }
+        row.stance[ku] = (walking && wout.foot[ku].stance) ? 1.0F : 0.0F;
       }
+      for (int a = 0; a < 3; ++a) row.avatar_m[static_cast<std::size_t>(a)] = static_cast<float>(wout.hip_world(a));
       trace.push_back(row);
     }
   }
 
+  // The homing fixture as a stiff spring-damper on the F/T origin (the real fixture is a
+  // mechanical stop): it holds each platform at its home pose through boot, pretension and
+  // homing, and is released over kFixtureRamp_s once the host is ACTIVE.
+  static constexpr double kFixtureK_N_m = 1.0e6;
+  static constexpr double kFixtureD_N_s_m = 3500.0;
+  static constexpr double kFixtureK_Nm_rad = 2.0e3;
+  static constexpr double kFixtureD_Nm_s_rad = 20.0;
+  static constexpr double kFixtureRamp_s = 0.02;
+
+  [[nodiscard]] mech::Wrench fixture_wrench(int k) const {
+    const auto& pm = machine.platform[static_cast<std::size_t>(k)];
+    const sim::PlatformState& st = plant->state(k);
+    const mech::Vec3 v = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
+    mech::Wrench w;
+    w.head<3>() = kFixtureK_N_m * (pm.home.p - st.p) - kFixtureD_N_s_m * v;
+    w.tail<3>() = kFixtureK_Nm_rad * mech::rotvec_log(pm.home.Q * st.Q.transpose()) - kFixtureD_Nm_s_rad * st.w;
+    return w;
+  }
+
+  [[nodiscard]] sim::PlatformKinematics truth(int k) const {
+    const auto& pm = machine.platform[static_cast<std::size_t>(k)];
+    const sim::PlatformState& st = plant->state(k);
+    sim::PlatformKinematics pk;
+    pk.pose = mech::Pose{st.p, st.Q};
+    pk.v_G = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
+    pk.w_G = st.w;
+    return pk;
+  }
+
+  // world_from_lab for the scene: the washout's belt, with the lab height of the ground.
+  [[nodiscard]] Eigen::Isometry3d world_from_lab() const {
+    return mc ? Eigen::Isometry3d(mc->world_from_lab() * scene_from_world) : scene_from_world;
+  }
+
+  // Ground height of the scene at lab (x, y), in the lab; NaN where there is none.
+  [[nodiscard]] double ground_lab_z(double x, double y) const {
+    if (!vem) return std::numeric_limits<double>::quiet_NaN();
+    const Eigen::Isometry3d wfl = world_from_lab();
+    const mech::Vec3 w = wfl * mech::Vec3(x, y, 0.0);
+    vem::GroundHit hit;
+    if (!vem->ground(w.x(), w.y(), hit)) return std::numeric_limits<double>::quiet_NaN();
+    return (wfl.inverse() * mech::Vec3(w.x(), w.y(), hit.z_m)).z();
+  }
+
+  void vem_step() {
+    if (!vem || now_s() + 1e-9 < next_vem_s) return;
+    next_vem_s += static_cast<double>(vem->period_ns()) * 1e-9;
+    std::array<Eigen::Isometry3d, 2> lab_from_PF;
+    for (int k = 0; k < 2; ++k) {
+      // The VEM is told the host's pose estimate once the host tracks, the fixture pose before.
+      mech::Pose pose = machine.platform[static_cast<std::size_t>(k)].home;
+      if (mc && t_active_s >= 0.0) pose = mc->platform(k).output().pose;
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() = pose.Q;
+      T.translation() = pose.p;
+      lab_from_PF[static_cast<std::size_t>(k)] = T;
+    }
+    const auto now_ns = static_cast<std::int64_t>(std::llround(now_s() * 1e9));
+    const vem::VemOutput& o = vem->step(now_ns, lab_from_PF, world_from_lab());
+    for (std::size_t f = 0; f < 2; ++f) {
+      if (!o.send[f] || silent_vem()) continue;
+      ++sum.loop.vem_samples;
+      if (set_count[f] == kSetQueue) continue;  // cannot happen at 200 Hz and ms latencies
+      set_q[f][(set_head[f] + set_count[f]) % kSetQueue] = PendingSet{now_s() + cfg.vem_latency_s, o.set[f]};
+      ++set_count[f];
+    }
+  }
+
+  [[nodiscard]] bool silent_vem() const {
+    for (std::size_t i = 0; i < outcomes.size(); ++i) {
+      if (active_fault[i] && outcomes[i].spec.kind == FaultKind::kVemSilent) return true;
+    }
+    return false;
+  }
+
+  void walker_step() {
+    if (!walker || t_active_s < 0.0 || now_s() < t_active_s + cfg.walk_from_s) return;
+    if (!walking) {
+      walking = true;
+      walk_t0_s = now_s();
+    }
+    std::array<sim::PlatformKinematics, 2> pk{truth(0), truth(1)};
+    const sim::TerrainHeight terrain = [this](double x, double y) {
+      vem::GroundHit hit;
+      return vem && vem->ground(x, y, hit) ? hit.z_m : 0.0;
+    };
+    wout = walker->step(now_s() - walk_t0_s, pk, world_from_lab(), terrain, 1e-3);
+  }
+
+  [[nodiscard]] mech::Wrench load_wrench(int k) const {
+    mech::Wrench w = mech::Wrench::Zero();
+    const double t0 = (cfg.host == HostKind::kController) ? t_active_s : 0.0;
+    if (t0 >= 0.0 && now_s() >= t0 + cfg.foot_wrench_from_s) w = cfg.foot_wrench_G[static_cast<std::size_t>(k)];
+    if (walking) w += wout.foot[static_cast<std::size_t>(k)].wrench_G;
+    return w;
+  }
+
+  void controller_cycle() {
+    std::array<const haptics::ContactSet*, 2> sets{nullptr, nullptr};
+    for (std::size_t f = 0; f < 2; ++f) {
+      // Hand over the newest set whose latency has passed (older ones are superseded).
+      while (set_count[f] > 0U && set_q[f][set_head[f]].due_s <= now_s() + 1e-9) {
+        handed[f] = set_q[f][set_head[f]].set;
+        sets[f] = &handed[f];
+        set_head[f] = (set_head[f] + 1U) % kSetQueue;
+        --set_count[f];
+      }
+    }
+    const control::MachineOutputs& out = mc->step(now_s(), 1e-3, sets);
+    if (out.state == control::HostState::kReady && t_active_s < 0.0) (void)mc->arm();
+    if (out.state == control::HostState::kArmed) (void)mc->activate();
+    if (out.state == control::HostState::kActive && t_active_s < 0.0) t_active_s = now_s();
+  }
+
+  struct StairLevel {
+    double top_z{0.0};
+    mech::Vec3 lo{mech::Vec3::Zero()};
+    mech::Vec3 hi{mech::Vec3::Zero()};
+    bool reached{false};
+  };
+  std::vector<StairLevel> stair_levels;
+
+  void record_loop() {
+    LoopFigures& L = sum.loop;
+    const control::MachineOutputs& out = mc->output();
+    if (t_active_s < 0.0 || fixture_release > 0.0) return;
+    bool switched = false;
+    for (int k = 0; k < 2; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      const control::PlatformOutputs& po = mc->platform(k).output();
+      const sim::PlatformState& st = plant->state(k);
+      L.pose_est_error_max_m[ku] = std::max(L.pose_est_error_max_m[ku], (po.pose.p - st.p).norm());
+      if (po.tau_fresh) L.min_otd_margin_N = std::min(L.min_otd_margin_N, po.otd_margin_N);
+      if ((po.flags & control::kFlagOtdScaled) != 0U) ++L.otd_scaled_cycles;
+      if ((po.flags & control::kFlagOtdInfeasible) != 0U) ++L.otd_infeasible_cycles;
+      if (po.classes != last_classes[ku]) switched = true;
+      last_classes[ku] = po.classes;
+      // Wrench tracking: what the OTD asked of the cables against what they give (truth).
+      const mech::Wrench e = po.h_used_cm_G - plant->cable_wrench_cm(k);
+      wrench_sq[ku] += e.head<3>().squaredNorm();
+      const double f = applied[ku].head<3>().norm();
+      // Penetration of the foot box into the scene's ground (flat under the foot's centre).
+      if (vem) {
+        const auto& pm = machine.platform[ku];
+        double zmin = 1e300;
+        for (int c = 0; c < 4; ++c) {
+          const mech::Vec3 corner((c & 1) ? pm.foot_PF.hi.x() : pm.foot_PF.lo.x(),
+                                  (c & 2) ? pm.foot_PF.hi.y() : pm.foot_PF.lo.y(), pm.foot_PF.lo.z());
+          zmin = std::min(zmin, (st.p + st.Q * corner).z());
+        }
+        const double g = ground_lab_z(st.p.x(), st.p.y());
+        const double pen = std::isfinite(g) ? g - zmin : 0.0;
+        if (pen > 0.0) {
+          L.max_penetration_m[ku] = std::max(L.max_penetration_m[ku], pen);
+          pen_sum[ku] += pen;
+          pen_n[ku] += 1.0;
+          L.max_contact_force_N[ku] = std::max(L.max_contact_force_N[ku], f);
+        }
+      }
+      if (walking) {
+        const sim::FootOutput& fo = wout.foot[ku];
+        const double tr = walker->config().transition_s;
+        if (!fo.stance && fo.phase_since_s > tr && fo.phase_since_s < fo.phase_duration_s - tr) {
+          swing_sq[ku] += f * f;
+          swing_n[ku] += 1.0;
+        }
+        if (fo.stance) {
+          const mech::Vec3 w = world_from_lab() * st.p;
+          for (auto& lv : stair_levels) {
+            if (w.x() >= lv.lo.x() && w.x() <= lv.hi.x() && w.y() >= lv.lo.y() && w.y() <= lv.hi.y() &&
+                std::fabs(w.z() - lv.top_z) < 0.03) {
+              lv.reached = true;
+            }
+          }
+          L.max_avatar_z_m = std::max(L.max_avatar_z_m, w.z());
+        }
+      }
+    }
+    wrench_n += 1.0;
+    if (walking) {
+      for (int a = 0; a < 2; ++a) {
+        walker_sum[a] += 0.5 * (plant->state(0).p(a) + plant->state(1).p(a));
+      }
+      walker_n += 1.0;
+      if (L.walk_time_s == 0.0) avatar0 = wout.hip_world;
+      L.walk_time_s = now_s() - walk_t0_s;
+      L.avatar_advance_m = wout.hip_world.x() - avatar0.x();
+    }
+    if (switched) ++L.class_switches;
+    for (int k = 0; k < 2; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      const control::PlatformReport& pr = out.platform[ku];
+      if (!pr.setpoints_sent || pr.mode != protocol::SetpointMode::kTrack) {
+        have_last_sp = false;
+        continue;
+      }
+      if (have_last_sp) {
+        const double step = (pr.setpoints_N - last_sp[ku]).cwiseAbs().maxCoeff();
+        L.max_setpoint_step_N = std::max(L.max_setpoint_step_N, step);
+        if (switched) L.max_switch_setpoint_step_N = std::max(L.max_switch_setpoint_step_N, step);
+      }
+      last_sp[ku] = pr.setpoints_N;
+    }
+    have_last_sp = out.platform[0].setpoints_sent && out.platform[1].setpoints_sent;
+  }
+
+  void finish_loop() {
+    LoopFigures& L = sum.loop;
+    if (!mc) {
+      L.host_state = "static";
+      return;
+    }
+    L.host_state = control::to_string(mc->state());
+    L.hazards_left = mc->output().platform[0].hazards;
+    L.hazards_right = mc->output().platform[1].hazards;
+    L.t_active_s = t_active_s;
+    for (int k = 0; k < 2; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      L.mean_penetration_m[ku] = pen_n[ku] > 0.0 ? pen_sum[ku] / pen_n[ku] : 0.0;
+      L.swing_h_a_rms_N[ku] = swing_n[ku] > 0.0 ? std::sqrt(swing_sq[ku] / swing_n[ku]) : 0.0;
+      L.wrench_err_rms_N[ku] = wrench_n > 0.0 ? std::sqrt(wrench_sq[ku] / wrench_n) : 0.0;
+      L.walker_mean_xy_m[ku] = walker_n > 0.0 ? walker_sum[ku] / walker_n : 0.0;
+    }
+    if (walker) L.gait_speed_m_s = walker->gait().speed_m_s();
+    L.avatar_speed_m_s = L.walk_time_s > 0.0 ? L.avatar_advance_m / L.walk_time_s : 0.0;
+    L.stairs_climbed = 0;
+    for (const auto& lv : stair_levels) L.stairs_climbed += lv.reached ? 1 : 0;
+    if (L.min_otd_margin_N > 1e299) L.min_otd_margin_N = 0.0;
+  }
+
   void step_ms() {
     update_faults();
-    // The homing fixture: until the host has sent the homing command, each platform is held at
-    // its home pose with its cables straight at the plant's preset tension (the brakes hold the
-    // reels), so the length offsets the host sends are those of the true pose.
-    if (hosts[0]->cycle() <= BusHost::kHomeCycle) {
-      for (int k = 0; k < 2; ++k)
-        plant->reset(k, machine.platform[static_cast<std::size_t>(k)].home, kFixtureTension_N);
+    if (cfg.host == HostKind::kStatic) {
+      // The homing fixture of the static host: until it has sent the homing command, each
+      // platform is held at its home pose with its cables straight at the plant's preset tension
+      // (the brakes hold the reels), so the length offsets it sends are those of the true pose.
+      if (hosts[0]->cycle() <= BusHost::kHomeCycle) {
+        for (int k = 0; k < 2; ++k) {
+          plant->reset(k, machine.platform[static_cast<std::size_t>(k)].home, kFixtureTension_N);
+        }
+      }
+    } else {
+      if (t_active_s >= 0.0) fixture_release = std::max(0.0, 1.0 - (now_s() - t_active_s) / kFixtureRamp_s);
+      vem_step();
+      walker_step();
     }
     for (int s = 0; s < substeps; ++s) {
       clock.t_us += step_us;
@@ -388,20 +719,43 @@ struct Sil::Impl {
       }
       for (auto& p : host_ports) p->pump();
       for (auto& n : reels) n->port->pump();
-      for (int k = 0; k < 2; ++k) plant->set_foot_wrench(k, foot_wrench(k));
+      for (int k = 0; k < 2; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        const mech::Wrench w = foot_wrench(k);
+        fixture[ku].setZero();
+        if (fixture_release > 0.0 && cfg.host == HostKind::kController)
+          fixture[ku] = fixture_release * fixture_wrench(k);
+        applied[ku] = w;
+        plant->set_foot_wrench(k, w + fixture[ku]);
+      }
       plant->step();
     }
     ++cycles;
     // The sensor nodes sample at 1 kHz: F/T on each platform's first bus, the IMU on its second.
     for (int k = 0; k < 2; ++k) {
-      const mech::Wrench w = plant->ft_wrench_sensor(k);
+      // The fixture holds the plate, not the foot: the F/T sensor does not feel it.
+      const auto& pm = machine.platform[static_cast<std::size_t>(k)];
+      const mech::Mat3 R_sg = (plant->state(k).Q * pm.ft_rot_PF).transpose();
+      mech::Wrench w = plant->ft_wrench_sensor(k);
+      w.head<3>() -= R_sg * fixture[static_cast<std::size_t>(k)].head<3>();
+      w.tail<3>() -= R_sg * fixture[static_cast<std::size_t>(k)].tail<3>();
       sensors[static_cast<std::size_t>(2 * k)]->send_ft({w(0), w(1), w(2), w(3), w(4), w(5)});
       const sim::ImuSample im = plant->imu(k);
       sensors[static_cast<std::size_t>(2 * k + 1)]->send_imu(
           {im.specific_force_mps2(0), im.specific_force_mps2(1), im.specific_force_mps2(2)},
           {im.rate_radps(0), im.rate_radps(1), im.rate_radps(2)});
     }
-    host_cycle();
+    if (cfg.host == HostKind::kStatic) {
+      host_cycle();
+    } else {
+      const auto t0 = std::chrono::steady_clock::now();
+      controller_cycle();
+      const auto t1 = std::chrono::steady_clock::now();
+      if (host_us.size() < host_us.capacity()) {
+        host_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+      }
+      record_loop();
+    }
     record();
     observe_faults();
   }
@@ -491,14 +845,89 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
     for (int i = 0; i < kReelsPerBus; ++i) {
       home_m[static_cast<std::size_t>(i)] = kin.rho_m(static_cast<Eigen::Index>((b % 2) * 4 + i));
     }
-    im->hosts[static_cast<std::size_t>(b)] = std::make_unique<BusHost>(
-        *im->host_ports[static_cast<std::size_t>(b)], (b % 2) * 4, home_m, static_cast<std::uint16_t>(0xB000U + b));
+    if (cfg.host == HostKind::kStatic) {
+      im->hosts[static_cast<std::size_t>(b)] = std::make_unique<BusHost>(
+          *im->host_ports[static_cast<std::size_t>(b)], (b % 2) * 4, home_m, static_cast<std::uint16_t>(0xB000U + b));
+    } else {
+      control::ReelLinkConfig lc;
+      lc.platform = static_cast<std::uint8_t>(k);
+      lc.first_node = static_cast<std::uint8_t>((b % 2) * 4);
+      lc.reel_count = 4;
+      lc.ft_node = (b % 2) == 0;
+      lc.imu_node = (b % 2) == 1;
+      lc.epoch = static_cast<std::uint16_t>(0xB000U + b);
+      im->links[static_cast<std::size_t>(b)] =
+          std::make_unique<control::ReelLink>(*im->host_ports[static_cast<std::size_t>(b)], lc);
+    }
     im->sensors[static_cast<std::size_t>(b)] = std::make_unique<SensorNode>(
         *im->sensor_ports[static_cast<std::size_t>(b)], (b % 2 == 0) ? protocol::kFtNode : protocol::kImuNode,
         static_cast<std::uint8_t>(k), static_cast<std::uint16_t>(0x5E00U + b));
   }
   for (auto& n : im->reels) n->ctl->init();
   im->compute_static_setpoints();
+  if (cfg.host == HostKind::kController) {
+    im->mc = std::make_unique<control::MachineController>(
+        im->machine, std::array<control::ReelLink*, 4>{im->links[0].get(), im->links[1].get(), im->links[2].get(),
+                                                       im->links[3].get()});
+  }
+  if (!cfg.scene_file.empty()) {
+    auto scene = vem::load_scene(cfg.scene_file, error);
+    if (!scene) return nullptr;
+    vem::VemConfig vc;
+    for (int k = 0; k < 2; ++k) {
+      const auto& pm = im->machine.platform[static_cast<std::size_t>(k)];
+      vc.foot[static_cast<std::size_t>(k)] = vem::FootBox{pm.foot_PF.lo, pm.foot_PF.hi};
+    }
+    im->vem = std::make_unique<vem::Vem>(*scene, vc);
+    // The lab height of the virtual ground: the left foot's sole at home stands on the scene's
+    // ground under it (so the walk starts on the floor, and the mat test on the mat).
+    const auto& home = im->machine.platform[0].home;
+    vem::GroundHit hit;
+    const double gz = im->vem->ground(home.p.x(), home.p.y(), hit) ? hit.z_m : 0.0;
+    im->scene_from_world.translation() = mech::Vec3(0.0, 0.0, gz - home.p.z());
+    for (const auto& obj : scene->objects) {
+      if (obj.kind != vem::ObjectKind::kStairs) continue;
+      for (const auto& bx : obj.boxes) {
+        Impl::StairLevel lv;
+        lv.top_z = bx.centre_G.z() + 0.5 * bx.size_m.z();
+        lv.lo = bx.centre_G - 0.5 * bx.size_m;
+        lv.hi = bx.centre_G + 0.5 * bx.size_m;
+        bool merged = false;
+        for (auto& other : im->stair_levels) {
+          if (std::fabs(other.top_z - lv.top_z) < 1e-6) {
+            other.lo = other.lo.cwiseMin(lv.lo);
+            other.hi = other.hi.cwiseMax(lv.hi);
+            merged = true;
+          }
+        }
+        if (!merged) im->stair_levels.push_back(lv);
+      }
+    }
+  }
+  if (cfg.gait != GaitKind::kNone) {
+    if (cfg.host != HostKind::kController) {
+      error = "sil: the walker needs the controller host";
+      return nullptr;
+    }
+    std::optional<sim::GaitSource> gs;
+    if (cfg.gait == GaitKind::kFile) {
+      sim::GaitFileOptions go;
+      go.path = cfg.gait_file;
+      go.convert.target_mass_kg = cfg.body_mass_kg;
+      gs = sim::GaitSource::from_file(go, error);
+    } else {
+      sim::ParametricGaitParams pp;
+      pp.speed_m_s = cfg.gait_speed_m_s;
+      pp.cadence_steps_min = cfg.gait_cadence_steps_min;
+      pp.body_mass_kg = cfg.body_mass_kg;
+      gs = sim::GaitSource::parametric(pp, error);
+    }
+    if (!gs) {
+      error = "sil: gait: " + error;
+      return nullptr;
+    }
+    im->walker = std::make_unique<sim::Walker>(sim::WalkerConfig::from_machine(im->machine), std::move(*gs));
+  }
   for (const FaultSpec& f : cfg.faults) {
     FaultOutcome o{};
     o.spec = f;
@@ -530,6 +959,12 @@ void Sil::run(void (*progress)(double, void*), void* user) {
 
 double Sil::time_s() const {
   return impl_->now_s();
+}
+const control::MachineController* Sil::controller() const {
+  return impl_->mc.get();
+}
+std::string Sil::host_state() const {
+  return impl_->mc ? std::string(control::to_string(impl_->mc->state())) : std::string("static");
 }
 sim::MachinePlant& Sil::plant() {
   return *impl_->plant;
@@ -577,7 +1012,13 @@ const SilSummary& Sil::summary() {
     s.host_cycle_max_us = h.back();
   }
   s.frames_rejected_host = 0U;
-  for (const auto& b : im.hosts) s.frames_rejected_host += b->rx_stats().rejected();
+  for (const auto& b : im.hosts) {
+    if (b) s.frames_rejected_host += b->rx_stats().rejected();
+  }
+  for (const auto& l : im.links) {
+    if (l) s.frames_rejected_host += l->rx_stats().rejected();
+  }
+  im.finish_loop();
   s.frames_rejected_fw = 0U;
   s.reels_active = 0;
   for (const auto& r : im.reels) {

@@ -29,6 +29,9 @@
 namespace cdli::fw {
 class ReelController;
 }
+namespace cdli::control {
+class MachineController;
+}
 
 namespace cdli::sil {
 
@@ -36,8 +39,24 @@ inline constexpr int kPlatforms = 2;
 inline constexpr int kReels = 16;
 inline constexpr int kBuses = 4;
 
+// Who runs the host cycle: the real control::MachineController on four control::ReelLinks (the
+// default), or the SIL's own BusHost with constant OTD setpoints at the home pose (the reel- and
+// bus-level tests that must not depend on the controller).
+enum class HostKind : std::uint8_t { kController = 0U, kStatic };
+
+enum class GaitKind : std::uint8_t { kNone = 0U, kFile, kParametric };
+
 struct SilConfig {
   std::string machine_file;  // empty: the shipped host/config/cdli.yaml
+  HostKind host{HostKind::kController};
+  std::string scene_file;       // empty: no VEM (no contacts)
+  double vem_latency_s{0.002};  // from the VEM's query to the host's hand-over
+  GaitKind gait{GaitKind::kNone};
+  std::string gait_file;  // an OpenSim .mot (GaitKind::kFile)
+  double gait_speed_m_s{1.2};
+  double gait_cadence_steps_min{105.0};
+  double body_mass_kg{67.0};
+  double walk_from_s{0.5};  // the walker starts this long after the machine is ACTIVE
   double duration_s{5.0};
   std::uint64_t seed{1U};
   std::uint32_t fw_period_us{200U};  // the firmware's control period (the MCU's 5 kHz)
@@ -46,7 +65,7 @@ struct SilConfig {
   // A constant foot wrench per platform, in G_g about the F/T origin (the load of the static
   // tests; the walker replaces it when it runs), applied from foot_wrench_from_s on.
   std::array<mech::Wrench, 2> foot_wrench_G{mech::Wrench::Zero(), mech::Wrench::Zero()};
-  double foot_wrench_from_s{0.1};
+  double foot_wrench_from_s{0.1};  // measured from ACTIVE in controller mode
   std::vector<FaultSpec> faults;
   // Record the traces (for the report's plots) every `trace_every_ms` host cycles; 0: none.
   int trace_every_ms{0};
@@ -80,10 +99,45 @@ struct TraceRow {
   double t_s;
   std::array<float, kReels> tension_N;
   std::array<float, kReels> command_N;
-  std::array<float, 6> p_m;  // platform origins x, y, z of both platforms
+  std::array<float, 6> p_m;       // platform origins x, y, z of both platforms (truth)
+  std::array<float, 6> p_d_m;     // the walker's desired foot positions
+  std::array<float, 6> force_N;   // the foot's force on each platform, G_g (truth)
+  std::array<float, 6> h_r_N;     // the host's rendered reaction force (HDR), G_g
+  std::array<float, 2> stance;    // 1 in stance
+  std::array<float, 3> avatar_m;  // the avatar's hip in the world
+};
+
+// The closed-loop figures (issue 7 section 7), from the plant's truth unless said otherwise.
+struct LoopFigures {
+  std::array<double, 2> max_penetration_m{0.0, 0.0};  // foot box below the scene's ground, in contact
+  std::array<double, 2> mean_penetration_m{0.0, 0.0};
+  std::array<double, 2> max_contact_force_N{0.0, 0.0};   // |h_a| force at the F/T truth
+  std::array<double, 2> pose_est_error_max_m{0.0, 0.0};  // host DKP pose vs the plant
+  std::array<double, 2> wrench_err_rms_N{0.0, 0.0};      // |commanded cable force - plant cable force| (truth)
+  double min_otd_margin_N{1e300};
+  std::uint64_t otd_scaled_cycles{0};
+  std::uint64_t otd_infeasible_cycles{0};
+  double max_setpoint_step_N{0.0};         // largest per-cycle change of any setpoint
+  double max_switch_setpoint_step_N{0.0};  // the same, on cycles where a contact class changed
+  std::uint64_t class_switches{0};
+  // Walk.
+  double walk_time_s{0.0};
+  double avatar_advance_m{0.0};
+  double avatar_speed_m_s{0.0};
+  double gait_speed_m_s{0.0};
+  int stairs_climbed{0};
+  double max_avatar_z_m{0.0};
+  std::array<double, 2> walker_mean_xy_m{0.0, 0.0};  // mean of both feet in the lab, vs the workspace centre
+  std::array<double, 2> swing_h_a_rms_N{0.0, 0.0};
+  std::uint64_t vem_samples{0};
+  std::string host_state;
+  std::uint16_t hazards_left{0};
+  std::uint16_t hazards_right{0};
+  double t_active_s{-1.0};
 };
 
 struct SilSummary {
+  LoopFigures loop{};
   double sim_time_s{0.0};
   double wall_time_s{0.0};
   double tau_min_N{0.0};
@@ -128,6 +182,10 @@ class Sil {
   [[nodiscard]] sim::MachinePlant& plant();
   [[nodiscard]] const fw::ReelController& reel(int i) const;
   [[nodiscard]] const mech::Machine& machine() const;
+  // The host state as a name ("ACTIVE", ...); "static" for HostKind::kStatic.
+  [[nodiscard]] std::string host_state() const;
+  // The host controller (nullptr for HostKind::kStatic).
+  [[nodiscard]] const control::MachineController* controller() const;
 
  private:
   struct Impl;
