@@ -47,6 +47,9 @@ find_package(Threads REQUIRED)
 add_executable(cdli-workspace tools/cdli_workspace.cpp)
 target_link_libraries(cdli-workspace PRIVATE cdli_mechanics cdli_plot Threads::Threads)
 cdli_host(cdli-workspace)
+add_executable(cdli-design tools/cdli_design.cpp)
+target_link_libraries(cdli-design PRIVATE cdli_mechanics Threads::Threads)
+cdli_host(cdli-design)
 
 # The mechanism in software (the simulator issue); last, so that it sees every host library.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt AND TARGET cdli_mechanics)

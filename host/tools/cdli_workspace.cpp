@@ -7,6 +7,7 @@
 // margins, draws PNG slices, exits 1 on any infeasible or interfering sample.
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -38,6 +39,12 @@ struct Options {
   double load_scale = 1.0;    // scales the foot's design wrenches (1 = the spec)
   double min_margin_N = 0.0;  // regression mode: pass if every margin >= this
   bool regression = false;
+  double walker_kg = -1.0;     // < 0: the config's design walker
+  double vertical_bw = -1.0;   // < 0: the config's
+  double ws_shrink = 1.0;      // the claimed region: the workspace box shrunk about its centre
+  double tilt_deg = -1.0;      // < 0: the config's
+  double max_step_x_m = -1.0;  // admissible pairs; < 0: from the walker's leg model
+  double max_step_z_m = -1.0;
 };
 
 struct Grid {
@@ -152,15 +159,48 @@ PlatformStats prove_platform(const Machine& m, const PlatformModel& pm, const Gr
   return total;
 }
 
+// Left-right pairs. The claimed set (the admissible pairs): the two bounding boxes at least the
+// gap apart *across* (the left box on the left of the right one by >= the gap: the feet do not
+// cross; the safety manager holds this with a soft wall) and the feet within the walker's reach of
+// each other (|dx| <= max_step_x_m, |dz| <= max_step_z_m, from the leg model: both hips on one
+// pelvis). On every admissible pair, a cable that touches the other platform, its cables or its
+// leg is flagged (seed (3): tau_max = tau_min) and the pose must stay wrench-feasible for the
+// whole design set with the flagged cables at tau_min. The full set (any pair with the boxes >=
+// the gap apart along any axis) is reported for information.
 struct PairStats {
   long sampled = 0;
-  long checked = 0;  // gap >= min gap
-  long interfering = 0;
+  long full_set = 0;  // gap >= min gap along any axis
+  long full_interfering = 0;
+  long admissible = 0;
+  long adm_interfering = 0;  // flagged cables, feasible without them
+  long adm_infeasible = 0;   // flagged cables and not feasible at tau_min: FAIL
+  long max_flagged = 0;      // most cables flagged on one platform
+  double min_flagged_margin_N = kInf;
   double min_cc_m = kInf;
   double min_leg_m = kInf;
   Pose bad_l, bad_r;
+  double bad_margin_N = 0.0;
   bool have_bad = false;
 };
+
+void merge(PairStats& a, const PairStats& b) {
+  a.sampled += b.sampled;
+  a.full_set += b.full_set;
+  a.full_interfering += b.full_interfering;
+  a.admissible += b.admissible;
+  a.adm_interfering += b.adm_interfering;
+  a.adm_infeasible += b.adm_infeasible;
+  a.max_flagged = std::max(a.max_flagged, b.max_flagged);
+  a.min_flagged_margin_N = std::min(a.min_flagged_margin_N, b.min_flagged_margin_N);
+  a.min_cc_m = std::min(a.min_cc_m, b.min_cc_m);
+  a.min_leg_m = std::min(a.min_leg_m, b.min_leg_m);
+  if (b.have_bad && !a.have_bad) {
+    a.bad_l = b.bad_l;
+    a.bad_r = b.bad_r;
+    a.bad_margin_N = b.bad_margin_N;
+    a.have_bad = true;
+  }
+}
 
 Pose random_pose(std::mt19937_64& rng, const PlatformModel& pm) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -175,7 +215,20 @@ bool in_ws(const PlatformModel& pm, const Vec3& p) {
   return (p.array() >= pm.ws.lo.array()).all() && (p.array() <= pm.ws.hi.array()).all();
 }
 
-void check_pair(const Machine& m, const Pose& l, const Pose& r, PairStats& st) {
+struct PairSet {
+  double max_step_x_m = 0.0;
+  double max_step_z_m = 0.0;
+};
+
+bool admissible(const Machine& m, const PairSet& ps, const Pose& l, const Pose& r) {
+  const Aabb bl = world_aabb(l, m.platform[0].bounds_PF());
+  const Aabb br = world_aabb(r, m.platform[1].bounds_PF());
+  return bl.lo.y() - br.hi.y() >= m.min_platform_gap_m && std::fabs(l.p.x() - r.p.x()) <= ps.max_step_x_m &&
+         std::fabs(l.p.z() - r.p.z()) <= ps.max_step_z_m;
+}
+
+void check_pair(const Machine& m, const PairSet& set, const DesignLoad (&load)[2], double min_margin_N, const Pose& l,
+                const Pose& r, PairStats& st) {
   ++st.sampled;
   Kinematics kl;
   Kinematics kr;
@@ -183,47 +236,87 @@ void check_pair(const Machine& m, const Pose& l, const Pose& r, PairStats& st) {
   ikp(m.platform[1], r, kr);
   const PairInterference pi = pair_interference(m, l, kl, r, kr);
   if (pi.gap_m < m.min_platform_gap_m) return;
-  ++st.checked;
+  ++st.full_set;
+  if (pi.any()) ++st.full_interfering;
+  if (!admissible(m, set, l, r)) return;
+  ++st.admissible;
   st.min_cc_m = std::min(st.min_cc_m, pi.min_cable_cable_m);
   st.min_leg_m = std::min(st.min_leg_m, pi.min_cable_leg_m);
-  if (pi.any()) {
-    ++st.interfering;
+  if (!pi.any()) return;
+  ++st.adm_interfering;
+  st.max_flagged = std::max<long>(st.max_flagged, std::max(std::popcount(static_cast<unsigned>(pi.left_flags)),
+                                                           std::popcount(static_cast<unsigned>(pi.right_flags))));
+  double worst = kInf;
+  if (pi.left_flags != 0) {
+    worst = std::min(worst, design_margin_flagged(m, m.platform[0], l, kl, load[0], pi.left_flags).margin_N);
+  }
+  if (pi.right_flags != 0) {
+    worst = std::min(worst, design_margin_flagged(m, m.platform[1], r, kr, load[1], pi.right_flags).margin_N);
+  }
+  st.min_flagged_margin_N = std::min(st.min_flagged_margin_N, worst);
+  if (worst < min_margin_N) {
+    ++st.adm_infeasible;
     if (!st.have_bad) {
       st.bad_l = l;
       st.bad_r = r;
+      st.bad_margin_N = worst;
       st.have_bad = true;
     }
   }
 }
 
-PairStats prove_pairs(const Machine& m, const Options& o) {
-  PairStats st;
-  std::mt19937_64 rng(o.seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+PairStats prove_pairs(const Machine& m, const PairSet& set, long random_pairs, long adjacent_pairs, double scale,
+                      double min_margin_N, unsigned seed, int threads) {
+  DesignLoad load[2] = {design_load(m, m.platform[0]), design_load(m, m.platform[1])};
+  for (DesignLoad& d : load) {
+    d.vertical_N *= scale;
+    d.lift_N *= scale;
+    d.shear_N *= scale;
+    d.free_moment_Nm *= scale;
+  }
   const PlatformModel& L = m.platform[0];
   const PlatformModel& R = m.platform[1];
-  for (long i = 0; i < o.random_pairs; ++i) check_pair(m, random_pose(rng, L), random_pose(rng, R), st);
-  // Adjacent pairs: the right box placed just beyond the gap from the left one along one axis,
-  // where interference is likeliest.
-  for (long i = 0; i < o.adjacent_pairs; ++i) {
-    const Pose l = random_pose(rng, L);
-    Pose r = random_pose(rng, R);
-    const Aabb bl = world_aabb(l, L.bounds_PF());
-    const Aabb br = world_aabb(r, R.bounds_PF());
-    const int ax = static_cast<int>(u(rng) * 3) % 3;
-    const double gap = m.min_platform_gap_m + 0.02 * u(rng);
-    if (u(rng) < 0.5) {
-      r.p(ax) += bl.hi(ax) + gap - br.lo(ax);
-    } else {
-      r.p(ax) += bl.lo(ax) - gap - br.hi(ax);
+  PairStats total;
+  std::mutex mu;
+  auto work = [&](int t) {
+    PairStats st;
+    std::mt19937_64 rng(seed * 1000003ULL + static_cast<unsigned>(t));
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (long i = t; i < random_pairs; i += threads)
+      check_pair(m, set, load, min_margin_N, random_pose(rng, L), random_pose(rng, R), st);
+    // Adjacent pairs: the right box just beyond the gap from the left one, across (admissible
+    // when within reach) or along x or z (the full set), where interference is likeliest.
+    for (long i = t; i < adjacent_pairs; i += threads) {
+      const Pose l = random_pose(rng, L);
+      Pose r = random_pose(rng, R);
+      if (u(rng) < 0.5) {
+        r.p.x() = l.p.x() + set.max_step_x_m * (2 * u(rng) - 1);
+        r.p.z() = l.p.z() + set.max_step_z_m * (2 * u(rng) - 1);
+      }
+      const Aabb bl = world_aabb(l, L.bounds_PF());
+      const Aabb br = world_aabb(r, R.bounds_PF());
+      const double v = u(rng);
+      const int ax = v < 0.6 ? 1 : (v < 0.8 ? 0 : 2);
+      const double gap = m.min_platform_gap_m + 0.02 * u(rng);
+      if (ax == 1 || u(rng) < 0.5) {
+        r.p(ax) += bl.lo(ax) - gap - br.hi(ax);
+      } else {
+        r.p(ax) += bl.hi(ax) + gap - br.lo(ax);
+      }
+      if (!in_ws(R, r.p)) {
+        i -= threads;  // resample so that the count is of valid adjacent pairs
+        continue;
+      }
+      check_pair(m, set, load, min_margin_N, l, r, st);
     }
-    if (!in_ws(R, r.p)) {
-      --i;  // resample so that the count is of valid adjacent pairs
-      continue;
-    }
-    check_pair(m, l, r, st);
-  }
-  return st;
+    const std::lock_guard<std::mutex> lock(mu);
+    merge(total, st);
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(threads));
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
+  for (auto& t : pool) t.join();
+  return total;
 }
 
 std::string fmt_pose(const Pose& p) {
@@ -276,6 +369,9 @@ int usage() {
   std::fprintf(stderr,
                "usage: cdli-workspace [--config FILE] [--step-m 0.05] [--step-deg 5] [--pairs N] [--adjacent N]\n"
                "                      [--threads N] [--png-dir DIR] [--seed N] [--load-scale S]\n"
+               "                      [--walker-kg KG] [--vertical-bw BW] [--ws-shrink S] [--tilt-deg T]\n"
+               "                      (the claimed load and region: default the config's design set and workspace)\n"
+               "                      [--max-step-x-m M] [--max-step-z-m M]  (admissible pairs; default: leg model)\n"
                "                      [--regression-min-margin N]  (pass if every margin >= N: a regression guard)\n");
   return 2;
 }
@@ -306,6 +402,18 @@ int main(int argc, char** argv) {
     } else if (a == "--regression-min-margin") {
       o.regression = true;
       o.min_margin_N = std::atof(val().c_str());
+    } else if (a == "--walker-kg") {
+      o.walker_kg = std::atof(val().c_str());
+    } else if (a == "--vertical-bw") {
+      o.vertical_bw = std::atof(val().c_str());
+    } else if (a == "--ws-shrink") {
+      o.ws_shrink = std::atof(val().c_str());
+    } else if (a == "--tilt-deg") {
+      o.tilt_deg = std::atof(val().c_str());
+    } else if (a == "--max-step-x-m") {
+      o.max_step_x_m = std::atof(val().c_str());
+    } else if (a == "--max-step-z-m") {
+      o.max_step_z_m = std::atof(val().c_str());
     } else if (a == "--seed") {
       o.seed = static_cast<unsigned>(std::atol(val().c_str()));
     } else {
@@ -318,6 +426,21 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cdli-workspace: %s\n", err.c_str());
     return 2;
   }
+  if (!(o.ws_shrink > 0.0 && o.ws_shrink <= 1.0)) return usage();
+  if (o.walker_kg > 0.0) m.walker.design_mass_kg = o.walker_kg;
+  if (o.vertical_bw > 0.0) m.walker.vertical_bw = o.vertical_bw;
+  for (PlatformModel& pm : m.platform) {
+    const Vec3 c = (pm.ws.lo + pm.ws.hi) / 2;
+    const Vec3 h = (pm.ws.hi - pm.ws.lo) / 2 * o.ws_shrink;
+    pm.ws = Aabb{c - h, c + h};
+    if (o.tilt_deg >= 0.0) pm.ws_tilt_rad = std::min(pm.ws_tilt_rad, o.tilt_deg * M_PI / 180);
+  }
+  std::printf(
+      "claimed region: x [%.3f, %.3f], y [%.3f, %.3f], z [%.3f, %.3f] m, tilt +-%.1f deg; walker %.0f kg, "
+      "push %.2f BW, shear %.2f BW\n",
+      m.platform[0].ws.lo.x(), m.platform[0].ws.hi.x(), m.platform[0].ws.lo.y(), m.platform[0].ws.hi.y(),
+      m.platform[0].ws.lo.z(), m.platform[0].ws.hi.z(), m.platform[0].ws_tilt_rad * 180 / M_PI, m.walker.design_mass_kg,
+      m.walker.vertical_bw * o.load_scale, m.walker.shear_bw * o.load_scale);
   std::printf("cdli-workspace: %s; grid %.3g m / %.3g deg; tau in [%.0f, %.0f] N; design walker %.0f kg, load x %.3g\n",
               o.config.c_str(), o.step_m, o.step_deg, m.tension_min_N, m.tension_max_N, m.walker.design_mass_kg,
               o.load_scale);
@@ -348,15 +471,27 @@ int main(int argc, char** argv) {
       for (bool xz : {true, false}) std::printf("  png: %s\n", draw(o.png_dir, pm.name, st, g, xz).c_str());
     }
   }
-  const PairStats ps = prove_pairs(m, o);
+  PairSet set;
+  set.max_step_x_m = o.max_step_x_m >= 0 ? o.max_step_x_m : 2 * m.walker.hip_reach_x_m;
+  set.max_step_z_m = o.max_step_z_m >= 0 ? o.max_step_z_m : m.walker.hip_height_m - m.walker.hip_height_min_m;
+  const PairStats ps = prove_pairs(m, set, o.random_pairs, o.adjacent_pairs, o.load_scale,
+                                   o.regression ? o.min_margin_N : 0.0, o.seed, o.threads);
+  auto pct = [](long a, long b) { return b > 0 ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : 0.0; };
+  std::printf("left-right: %ld pairs sampled (%ld random, %ld adjacent)\n", ps.sampled, o.random_pairs,
+              o.adjacent_pairs);
+  std::printf("  full set (boxes >= %.3f m apart along any axis): %ld pairs, %ld interfering (%.1f %%)\n",
+              m.min_platform_gap_m, ps.full_set, ps.full_interfering, pct(ps.full_interfering, ps.full_set));
   std::printf(
-      "left-right: %ld pairs (%ld random, %ld adjacent), %ld with gap >= %.3f m checked: %ld interfering; "
-      "min cable-cable %.3f m, min cable to other leg %.3f m\n",
-      ps.sampled, o.random_pairs, o.adjacent_pairs, ps.checked, m.min_platform_gap_m, ps.interfering, ps.min_cc_m,
-      ps.min_leg_m);
+      "  admissible set (left box left of the right one by >= %.3f m, |dx| <= %.2f m, |dz| <= %.2f m): %ld pairs, "
+      "%ld with flagged cables (%.1f %%, at most %ld per platform), %ld of them infeasible with the flagged cables "
+      "at tau_min (worst flagged margin %.1f N); min cable-cable %.3f m, min cable to the other leg %.3f m\n",
+      m.min_platform_gap_m, set.max_step_x_m, set.max_step_z_m, ps.admissible, ps.adm_interfering,
+      pct(ps.adm_interfering, ps.admissible), ps.max_flagged, ps.adm_infeasible,
+      ps.adm_interfering > 0 ? ps.min_flagged_margin_N : 0.0, ps.min_cc_m, ps.min_leg_m);
   if (ps.have_bad) {
     pass = false;
-    std::printf("  FAIL: e.g. left %s, right %s\n", fmt_pose(ps.bad_l).c_str(), fmt_pose(ps.bad_r).c_str());
+    std::printf("  FAIL: e.g. left %s, right %s (margin with flagged cables %.1f N)\n", fmt_pose(ps.bad_l).c_str(),
+                fmt_pose(ps.bad_r).c_str(), ps.bad_margin_N);
   }
   std::printf("result: %s\n", pass ? "PASS" : "FAIL");
   return pass ? 0 : 1;

@@ -3,6 +3,7 @@
 // OTD margin at every vertex of the design wrench set. Interference primitives against sampling.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "cdli/mechanics/interference.hpp"
@@ -24,9 +25,10 @@ Pose random_pose(std::mt19937_64& rng, const PlatformModel& pm) {
   return p;
 }
 
-// Every vertex of the design set (gyroscopic term off: it is a ball, not a polytope).
+// Every vertex of the design set (gyroscopic term off: it is a ball, not a polytope); cables in
+// `flagged` get tau_max = tau_min, as the OTD is called for an interfering cable.
 double vertex_margin(const Machine& m, const PlatformModel& pm, const Pose& pose, const Kinematics& k,
-                     const DesignLoad& d) {
+                     const DesignLoad& d, unsigned flagged = 0) {
   Mat6 T = Mat6::Zero();
   T.topLeftCorner<3, 3>() = pose.Q;
   T.bottomRightCorner<3, 3>() = pose.Q;
@@ -46,6 +48,9 @@ double vertex_margin(const Machine& m, const PlatformModel& pm, const Pose& pose
     p.h = h;
     p.tau_min.setConstant(m.tension_min_N);
     p.tau_max.setConstant(m.tension_max_N);
+    for (int i = 0; i < kCables; ++i) {
+      if (((flagged >> i) & 1U) != 0U) p.tau_max(i) = m.tension_min_N;
+    }
     worst = std::min(worst, solve_otd(p).margin_N);
   }
   return worst;
@@ -74,6 +79,69 @@ TEST(Workspace, DesignMarginEqualsWorstOtdMarginOverAllVertices) {
     EXPECT_NEAR(cm.margin_N, brute, 1e-6 * (1.0 + std::fabs(brute))) << "case " << c;
     EXPECT_EQ(cm.facets, 56);
   }
+}
+
+TEST(Workspace, FlaggedMarginWithoutFlagsEqualsDesignMargin) {
+  // GIVEN random poses and design sets; WHEN no cable is flagged; THEN the general facet
+  // enumeration (generalised cross products) gives the null-space method's margin.
+  const Machine m = shipped_machine();
+  std::mt19937_64 rng(24);
+  for (int c = 0; c < 200; ++c) {
+    const PlatformModel& pm = m.platform[static_cast<std::size_t>(c % 2)];
+    const Pose pose = random_pose(rng, pm);
+    Kinematics k;
+    ikp(pm, pose, k);
+    DesignLoad d = design_load(m, pm);
+    const double scale = 0.05 + 0.95 * static_cast<double>(c % 5) / 4.0;
+    d.vertical_N *= scale;
+    d.shear_N *= scale;
+    const CapacityMargin a = design_margin(m, pm, pose, k, d);
+    const CapacityMargin b = design_margin_flagged(m, pm, pose, k, d, 0);
+    EXPECT_NEAR(a.margin_N, b.margin_N, 1e-7 * (1.0 + std::fabs(a.margin_N))) << "case " << c;
+    EXPECT_EQ(a.facets, b.facets);
+  }
+}
+
+TEST(Workspace, FlaggedMarginEqualsWorstOtdMarginWithFlaggedCablesAtTauMin) {
+  // The oracle: the OTD (tau_max = tau_min on the flagged cables) at every vertex of the design
+  // set; one and two flagged cables (7 and 6 free: a parallelotope), feasible and infeasible.
+  const Machine m = shipped_machine();
+  std::mt19937_64 rng(25);
+  std::uniform_int_distribution<int> pick(0, kCables - 1);
+  const long cases = cdli::mech::testing::env_count("CDLI_WS_VERTEX_CASES", 40);
+  if (cases == 0) GTEST_SKIP() << "CDLI_WS_VERTEX_CASES=0";
+  int feasible = 0;
+  for (long c = 0; c < cases; ++c) {
+    const PlatformModel& pm = m.platform[static_cast<std::size_t>(c % 2)];
+    const Pose pose = random_pose(rng, pm);
+    Kinematics k;
+    ikp(pm, pose, k);
+    DesignLoad d = design_load(m, pm);
+    d.ang_vel_rad_s = 0.0;
+    const double scale = 0.02 + 0.5 * static_cast<double>(c % 4) / 3.0;
+    d.vertical_N *= scale;
+    d.shear_N *= scale;
+    d.lift_N *= scale;
+    d.free_moment_Nm *= scale;
+    unsigned flags = 1U << static_cast<unsigned>(pick(rng));
+    if (c % 2 == 1) flags |= 1U << static_cast<unsigned>(pick(rng));  // sometimes the same: one flag
+    const CapacityMargin cm = design_margin_flagged(m, pm, pose, k, d, static_cast<std::uint8_t>(flags));
+    const double brute = vertex_margin(m, pm, pose, k, d, flags);
+    ASSERT_FALSE(cm.singular) << "case " << c;
+    EXPECT_NEAR(cm.margin_N, brute, 1e-6 * (1.0 + std::fabs(brute))) << "case " << c << " flags " << flags;
+    if (brute >= 0.0) ++feasible;
+  }
+  std::printf("flagged margin vs OTD at all vertices: %ld cases, %d feasible\n", cases, feasible);
+}
+
+TEST(Workspace, FlaggedMarginWithFewerThanSixFreeCablesIsSingular) {
+  const Machine m = shipped_machine();
+  const PlatformModel& pm = m.platform[0];
+  Kinematics k;
+  ikp(pm, pm.home, k);
+  const CapacityMargin cm = design_margin_flagged(m, pm, pm.home, k, design_load(m, pm), 0b00000111);
+  EXPECT_TRUE(cm.singular);
+  EXPECT_EQ(cm.margin_N, -kInf);
 }
 
 TEST(Interference, SegmentDistanceMatchesDenseSampling) {

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cdli/mechanics/workspace.hpp"
 
+#include <array>
+#include <bit>
 #include <cmath>
 
 #include <Eigen/Eigenvalues>
@@ -54,6 +56,44 @@ double foot_support(const Wrench& mv, const DesignLoad& d) {
 
 }  // namespace
 
+namespace {
+
+// The design set at a pose: v = hold + inertia + (-T u), u the foot's action (G_PF, F/T origin).
+struct DesignSet {
+  Mat6 T{Mat6::Zero()};         // foot wrench (G_PF at the F/T origin) -> G_g at the centre of mass
+  Mat3 I{Mat3::Zero()};         // inertia about the centre of mass, G_g
+  double gyro{0.0};             // bound of |w x I w|
+  Wrench hold{Wrench::Zero()};  // the cables hold the platform's weight: -h_wPF
+};
+
+DesignSet design_set(const PlatformModel& pm, const Pose& pose, const DesignLoad& d) {
+  DesignSet s;
+  s.T.topLeftCorner<3, 3>() = pose.Q;
+  s.T.bottomRightCorner<3, 3>() = pose.Q;
+  s.T.bottomLeftCorner<3, 3>() = skew(-(pose.Q * pm.com_PF)) * pose.Q;
+  s.I = pose.Q * pm.inertia_cm_PF * pose.Q.transpose();
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(pm.inertia_cm_PF, Eigen::EigenvaluesOnly);
+  s.gyro = (es.eigenvalues().maxCoeff() - es.eigenvalues().minCoeff()) * d.ang_vel_rad_s * d.ang_vel_rad_s;
+  s.hold(2) = pm.mass_kg * kGravity_m_s2;
+  return s;
+}
+
+// For the facet normal n and the zonotope centre c (n . c given): the margin of that facet pair,
+// (rad sum|r_i| - max over the design set of |n . (v - c)|) / sum|r_i|.
+double facet_margin(const Wrench& n, double n_c, double rad, double sum_abs, const DesignSet& s, const DesignLoad& d) {
+  const Wrench mf = s.T.transpose() * n;
+  const Vec3 nm = n.tail<3>();
+  const double inertia = d.inertia_force_N.dot(n.head<3>().cwiseAbs()) +
+                         d.ang_acc_rad_s2 * (s.I * nm).cwiseAbs().sum() + s.gyro * nm.norm();
+  const double h0 = n.dot(s.hold);
+  const double up = h0 + inertia + foot_support(-mf, d);  // max n . v
+  const double dn = -h0 + inertia + foot_support(mf, d);  // max -n . v
+  const double worst = std::fmax(up - n_c, dn + n_c);
+  return (rad * sum_abs - worst) / sum_abs;
+}
+
+}  // namespace
+
 CapacityMargin design_margin(const Machine& m, const PlatformModel& pm, const Pose& pose, const Kinematics& k,
                              const DesignLoad& d) noexcept {
   CapacityMargin out;
@@ -69,16 +109,7 @@ CapacityMargin design_margin(const Machine& m, const PlatformModel& pm, const Po
   const Eigen::Matrix<double, kCables, 2> N = Q.rightCols<2>();
   const double rad = 0.5 * (m.tension_max_N - m.tension_min_N);
   const double mid = 0.5 * (m.tension_max_N + m.tension_min_N);
-  // Foot wrench (G_PF at the F/T origin) -> G_g at the centre of mass.
-  Mat6 T = Mat6::Zero();
-  T.topLeftCorner<3, 3>() = pose.Q;
-  T.bottomRightCorner<3, 3>() = pose.Q;
-  T.bottomLeftCorner<3, 3>() = skew(-(pose.Q * pm.com_PF)) * pose.Q;
-  const Mat3 I = pose.Q * pm.inertia_cm_PF * pose.Q.transpose();
-  const Eigen::SelfAdjointEigenSolver<Mat3> es(pm.inertia_cm_PF, Eigen::EigenvaluesOnly);
-  const double gyro = (es.eigenvalues().maxCoeff() - es.eigenvalues().minCoeff()) * d.ang_vel_rad_s * d.ang_vel_rad_s;
-  Wrench hold = Wrench::Zero();  // the cables hold the platform's weight: -h_wPF
-  hold(2) = pm.mass_kg * kGravity_m_s2;
+  const DesignSet set = design_set(pm, pose, d);
 
   double best = kInf;
   for (int i = 0; i < kCables; ++i) {
@@ -93,20 +124,71 @@ CapacityMargin design_margin(const Machine& m, const PlatformModel& pm, const Po
         const Wrench qtr = Q.row(i).head<6>().transpose() * rt(0) + Q.row(j).head<6>().transpose() * rt(1) +
                            Q.row(l).head<6>().transpose() * rt(2);
         const Wrench n = R.triangularView<Eigen::Upper>().solve(qtr);
-        const double r_mid = mid * (rt(0) + rt(1) + rt(2));
-        // max of +-n . v over the design set v = hold + inertia + (-T u).
-        const Wrench mf = T.transpose() * n;
-        const Vec3 nm = n.tail<3>();
-        const double inertia = d.inertia_force_N.dot(n.head<3>().cwiseAbs()) +
-                               d.ang_acc_rad_s2 * (I * nm).cwiseAbs().sum() + gyro * nm.norm();
-        const double h0 = n.dot(hold);
-        const double up = h0 + inertia + foot_support(-mf, d);  // max n . v
-        const double dn = -h0 + inertia + foot_support(mf, d);  // max -n . v
-        const double worst = std::fmax(up - r_mid, dn + r_mid);
-        best = std::fmin(best, (rad * sum_abs - worst) / sum_abs);
+        best = std::fmin(best, facet_margin(n, mid * (rt(0) + rt(1) + rt(2)), rad, sum_abs, set, d));
         ++out.facets;
       }
     }
+  }
+  out.margin_N = std::fmin(best, rad);
+  return out;
+}
+
+CapacityMargin design_margin_flagged(const Machine& m, const PlatformModel& pm, const Pose& pose, const Kinematics& k,
+                                     const DesignLoad& d, std::uint8_t flagged) noexcept {
+  CapacityMargin out;
+  std::array<int, kCables> free_idx{};
+  int nf = 0;
+  Wrench c = Wrench::Zero();  // centre of the available set: free at mid, flagged at tau_min
+  const double rad = 0.5 * (m.tension_max_N - m.tension_min_N);
+  const double mid = 0.5 * (m.tension_max_N + m.tension_min_N);
+  for (int i = 0; i < kCables; ++i) {
+    if (((flagged >> i) & 1U) != 0U) {
+      c += m.tension_min_N * k.W_cm.col(i);
+    } else {
+      free_idx[static_cast<std::size_t>(nf++)] = i;
+      c += mid * k.W_cm.col(i);
+    }
+  }
+  const double scale = k.W_cm.cwiseAbs().maxCoeff();
+  if (nf < 6 || !(scale > 0.0)) {
+    out.singular = true;
+    out.margin_N = -kInf;
+    return out;
+  }
+  const DesignSet set = design_set(pm, pose, d);
+  double best = kInf;
+  // Every facet normal is orthogonal to 5 free columns: n_r = (-1)^r det(M without row r), the
+  // generalised cross product of the 6 x 5 matrix M of those columns.
+  for (int mask = 0; mask < (1 << nf); ++mask) {
+    if (std::popcount(static_cast<unsigned>(mask)) != 5) continue;
+    Eigen::Matrix<double, 6, 5> M;
+    int col = 0;
+    for (int f = 0; f < nf; ++f) {
+      if (((mask >> f) & 1) != 0) M.col(col++) = k.W_cm.col(free_idx[static_cast<std::size_t>(f)]) / scale;
+    }
+    Wrench n;
+    for (int r = 0; r < 6; ++r) {
+      Eigen::Matrix<double, 5, 5> minor;
+      for (int rr = 0, o = 0; rr < 6; ++rr) {
+        if (rr != r) minor.row(o++) = M.row(rr);
+      }
+      n(r) = ((r % 2) == 0 ? 1.0 : -1.0) * minor.determinant();
+    }
+    const double nn = n.norm();
+    if (nn < 1e-9) continue;  // these 5 columns do not span a hyperplane
+    n /= nn;
+    double sum_abs = 0.0;
+    for (int f = 0; f < nf; ++f) {
+      if (((mask >> f) & 1) == 0) sum_abs += std::fabs(n.dot(k.W_cm.col(free_idx[static_cast<std::size_t>(f)])));
+    }
+    if (sum_abs < 1e-9 * scale) continue;
+    best = std::fmin(best, facet_margin(n, n.dot(c), rad, sum_abs, set, d));
+    ++out.facets;
+  }
+  if (out.facets == 0) {
+    out.singular = true;
+    out.margin_N = -kInf;
+    return out;
   }
   out.margin_N = std::fmin(best, rad);
   return out;

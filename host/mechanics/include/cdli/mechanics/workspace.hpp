@@ -9,6 +9,8 @@
 // (the 3 remaining rows of N give r = W^T n as a cross product). For each facet pair the worst
 // design wrench is found in closed form (the set is a Minkowski sum of a multilinear foot set,
 // a box and a point), so no vertex is enumerated.
+#include <cstdint>
+
 #include "cdli/mechanics/kinematics.hpp"
 
 namespace cdli::mech {
@@ -39,5 +41,14 @@ struct CapacityMargin {
 
 [[nodiscard]] CapacityMargin design_margin(const Machine& m, const PlatformModel& pm, const Pose& pose,
                                            const Kinematics& k, const DesignLoad& load) noexcept;
+
+// The same with the cables of `flagged` (bit i: cable i) held at tau_min, as the OTD does with a
+// cable that interferes (seed (3): tau_max = tau_min): the available set is the zonotope of the
+// free cables shifted by the flagged ones at tau_min, its facets orthogonal to 5 free columns
+// (generalised cross products). The margin counts the free cables only; with fewer than 6 free
+// cables the set is flat and the result `singular`. flagged = 0 gives design_margin's value.
+[[nodiscard]] CapacityMargin design_margin_flagged(const Machine& m, const PlatformModel& pm, const Pose& pose,
+                                                   const Kinematics& k, const DesignLoad& load,
+                                                   std::uint8_t flagged) noexcept;
 
 }  // namespace cdli::mech
