@@ -27,9 +27,13 @@ class SetpointWatchdog {
   void stop() { running_ = false; }
   [[nodiscard]] bool running() const { return running_; }
   [[nodiscard]] bool fed_since_start() const { return fed_; }
-  // Wrap-safe: the difference of two uint32_t microsecond stamps.
+  // Wrap-safe: the difference of two uint32_t microsecond stamps, read as signed. A start or
+  // feed stamped after `now_us` (a command handled later in the same tick, on a clock that moved
+  // on) is age 0, not a 71-minute-old setpoint: the reel armed by a command must not time out in
+  // the tick that armed it.
   [[nodiscard]] bool expired(std::uint32_t now_us) const {
-    return running_ && (static_cast<std::uint32_t>(now_us - last_us_) > timeout_us_);
+    const auto age = static_cast<std::int32_t>(now_us - last_us_);
+    return running_ && (age > 0) && (static_cast<std::uint32_t>(age) > timeout_us_);
   }
   [[nodiscard]] std::uint32_t age_us(std::uint32_t now_us) const {
     return static_cast<std::uint32_t>(now_us - last_us_);

@@ -14,8 +14,13 @@ namespace cdli::fwtest {
 
 class FakeClock final : public fw::hal::Clock {
  public:
-  std::uint32_t now_us() override { return t_us; }
+  // advance_per_read > 0: the clock moves on while a tick runs, as a real one does.
+  std::uint32_t now_us() override {
+    t_us += advance_per_read;
+    return t_us;
+  }
   std::uint32_t t_us{0U};
+  std::uint32_t advance_per_read{0U};
 };
 
 class FakeAdc final : public fw::hal::TensionAdc {

@@ -137,6 +137,25 @@ FWTEST(ReelController, BootsThroughSelfTestToIdleWithBrakeOnAndAnnouncesItself) 
   FW_EXPECT(r.can.n_filters > 0U);
 }
 
+// Found on the live system (cdli-bridge and 16 cdli-reel processes): the arm command is handled
+// inside the tick, after the tick's time stamp was taken, and on a real clock the watchdog's
+// start is then later than that stamp. The reel must arm, not time out in the same tick.
+FWTEST(ReelController, ArmedByACommandOnAMovingClockDoesNotTimeOutInTheSameTick) {
+  Rig r;
+  r.clock.advance_per_read = 3U;
+  r.host_heartbeat(Sender::kBridge, kBridgeEpoch);
+  r.host_heartbeat(Sender::kCli, kCliEpoch);
+  r.tick();
+  r.command(Command::kArm);
+  r.tick();
+  FW_EXPECT_EQ(r.state(), static_cast<int>(State::kPretension));
+  for (int i = 0; i < 3; ++i) {
+    r.setpoint(30.0F, SetpointMode::kHoldMinimum);
+    r.tick();
+  }
+  FW_EXPECT_EQ(r.state(), static_cast<int>(State::kPretension));
+}
+
 FWTEST(ReelController, EmptyStorageLoadsDefaultsAndRefusesToArm) {
   Rig r(false);  // a fresh FakeStorage holds no parameter block
   FW_EXPECT(!r.reel.config_ok());

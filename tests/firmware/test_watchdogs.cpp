@@ -25,6 +25,15 @@ FWTEST(SetpointWatchdog, SurvivesThe32BitMicrosecondWrap) {
   FW_EXPECT_EQ(w.age_us(t0 + 6000U), 6000U);
 }
 
+// Started (on arming) later in the tick than the tick's own time stamp: age 0, not expired.
+FWTEST(SetpointWatchdog, StartStampedAfterTheTickTimeIsNotAnExpiry) {
+  SetpointWatchdog w(5000U);
+  w.start(2000U);
+  FW_EXPECT(!w.expired(1990U));
+  FW_EXPECT(!w.expired(7000U));
+  FW_EXPECT(w.expired(7001U));
+}
+
 FWTEST(SetpointWatchdog, NotRunningNeverExpires) {
   SetpointWatchdog w(5000U);
   FW_EXPECT(!w.expired(1000000U));

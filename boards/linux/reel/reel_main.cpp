@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // cdli-reel: one reel controller as a Linux process.
 //   cdli-reel --node N --bus <port> [--platform P] [--params FILE] [--hil INSTANCE]
-//             [--epoch E] [--run-for-s S] [--watchdog-ms MS]
+//             [--epoch E] [--run-for-s S] [--watchdog-ms MS] [--provision]
 // SIGTERM/SIGINT stop it cleanly (brake on, current off); SIGUSR1 opens the e-stop chain,
 // SIGUSR2 closes it again (the hardwired input, for standalone runs).
 #include <sched.h>
@@ -19,7 +19,9 @@
 #include <string>
 #include <string_view>
 
+#include "core/param_store.hpp"
 #include "core/reel_controller.hpp"
+#include "core/reel_params.hpp"
 #include "reel/alloc_guard.hpp"
 #include "reel/linux_board.hpp"
 
@@ -40,7 +42,8 @@ int usage(const char* why) {
       stderr,
       "cdli-reel: %s\n"
       "usage: cdli-reel --node N --bus <port> [--platform P] [--params FILE] [--hil INSTANCE]\n"
-      "                 [--epoch E] [--run-for-s S] [--watchdog-ms MS]\n"
+      "                 [--epoch E] [--run-for-s S] [--watchdog-ms MS] [--provision]\n"
+      "  --provision     write the default parameter set (with its CRC) to the params file and exit\n"
       "  --node N        0..7, the reel's index on its platform (setpoint slot, CAN ID offset)\n"
       "  --bus PORT      socketcan:can0 | udp:239.255.0.1:47000 | mem:NAME\n"
       "  --platform P    0 left (default), 1 right\n"
@@ -83,9 +86,14 @@ int main(int argc, char** argv) {
   std::uint32_t epoch = 0U;
   bool epoch_given = false;
   std::uint32_t run_for_s = 0U;
+  bool provision = false;
   cdli::board::LinuxBoardOptions opt;
   for (int i = 1; i < argc; ++i) {
     const std::string_view a(argv[i]);
+    if (a == "--provision") {
+      provision = true;
+      continue;
+    }
     const char* v = (i + 1 < argc) ? argv[i + 1] : nullptr;
     if (v == nullptr) return usage("missing value after an option");
     bool ok = true;
@@ -130,6 +138,19 @@ int main(int argc, char** argv) {
   if (!err.empty()) {
     std::fprintf(stderr, "cdli-reel: %s\n", err.c_str());
     return 1;
+  }
+  if (provision) {
+    // What the factory does to a fresh board: the default parameter set, written with its CRC,
+    // so that the reel boots without the config fault (docs/reel-firmware.md).
+    cdli::fw::ParamStore ps(board.hal().storage, cdli::fw::kReelParamsVersion);
+    const cdli::fw::ReelParams defaults{};
+    if (!ps.save(reinterpret_cast<const std::uint8_t*>(&defaults), sizeof(defaults))) {
+      std::fprintf(stderr, "cdli-reel: could not write the parameters to %s\n", opt.storage_path.c_str());
+      return 1;
+    }
+    std::fprintf(stderr, "cdli-reel: node %u platform %u provisioned with the default parameters in %s\n", node,
+                 platform, opt.storage_path.c_str());
+    return 0;
   }
   // Real-time scheduling when permitted; documented fallback: SCHED_OTHER, timing checks use
   // the Linux board's wide window either way.
