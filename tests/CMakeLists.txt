@@ -14,6 +14,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt AND TARGET cdli_con
 endif()
 add_subdirectory(rt)
 add_subdirectory(dds)
+if(TARGET cdli_bridge)
+  add_subdirectory(bridge)
+endif()
 
 # The mechanism in software (the simulator issue); last, so that it sees every host library.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)

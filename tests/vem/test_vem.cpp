@@ -340,12 +340,13 @@ TEST(Vem, EverySampleIsAcceptedByTheHost) {
     for (int k = 0; k < n; ++k) {
       std::array<Eigen::Isometry3d, 2> lab;
       for (int f = 0; f < 2; ++f) {
-        const double x = (std::string(name) == "demo.yaml" ? 21.5 : 0.0) + 0.004 * k + 0.3 * f;
+        // 1.6 m whatever the case count: over the first riser and into the second (the toe kicks it).
+        const double x = (std::string(name) == "demo.yaml" ? 21.5 : 0.0) + 1.6 * k / n + 0.3 * f;
         const double y = f == 0 ? 0.15 : -0.15;
         GroundHit g;
         const double z = w.ground(x, y, g) ? g.z_m : 0.0;
         // A gait-like bob: in and out of contact, up to 8 mm deep, with a small pitch.
-        const double phase = 0.05 * k + 3.0 * f;
+        const double phase = 60.0 * k / n + 3.0 * f;
         lab[static_cast<std::size_t>(f)] =
             pose(Vec3(x, y, z + 0.012 * std::sin(phase) + 0.004), rpy_rad(0.0, 0.08 * std::cos(phase), 0.0));
       }

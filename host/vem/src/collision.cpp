@@ -121,6 +121,20 @@ World::World(const Scene& scene, int ode_contacts)
     bottom_m_ = -1.0;
   }
   foot_ = dCreateBox(nullptr, 0.26, 0.10, 0.08);
+  // OPCODE keeps a per-thread list of the triangles a box overlaps and grows it on demand: one
+  // box over each whole mesh sizes it for every later query of this thread (no allocation then).
+  std::array<dContactGeom, kOdeBuffer> buf{};
+  for (const Geom& g : geoms_) {
+    if (dGeomGetClass(g.g) != dTriMeshClass) continue;
+    const Vec3 lo(g.aabb[0], g.aabb[2], g.aabb[4]);
+    const Vec3 hi(g.aabb[1], g.aabb[3], g.aabb[5]);
+    const Vec3 size = (hi - lo).array() + 1.0;
+    dGeomID cover = dCreateBox(nullptr, size.x(), size.y(), size.z());
+    const Vec3 c = 0.5 * (lo + hi);
+    dGeomSetPosition(cover, c.x(), c.y(), c.z());
+    (void)dCollide(cover, g.g, kOdeBuffer, buf.data(), sizeof(dContactGeom));
+    dGeomDestroy(cover);
+  }
   ray_ = dCreateRay(nullptr, 2.0e4);
 }
 
