@@ -1,0 +1,339 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cdli/bridge/bridge.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+
+#include "can/can_backends.hpp"
+
+namespace cdli::bridge {
+
+namespace {
+
+constexpr std::int64_t kPeriodNs = 1000000;
+constexpr std::uint32_t kPlatformStateEvery = 10U;  // 100 Hz to the VEM and the dashboard
+constexpr std::uint32_t kReelStatesEvery = 25U;     // 40 Hz to the dashboard
+constexpr std::uint32_t kStatsEvery = 100U;         // 10 Hz
+
+std::int64_t realtime_ns() {
+  timespec ts{};
+  (void)clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+void fill_platform(int k, const control::MachineController& ctl, std::int64_t now_ns, cdli_msg_PlatformState& s) {
+  const control::PlatformOutputs& o = ctl.platform(k).output();
+  const control::PlatformReport& rep = ctl.output().platform[static_cast<std::size_t>(k)];
+  s = cdli_msg_PlatformState{};
+  s.platform = static_cast<std::uint8_t>(k);
+  s.stamp_ns = now_ns;
+  s.host_state = static_cast<std::uint8_t>(ctl.state());
+  s.stop_phase = static_cast<std::uint8_t>(rep.stop);
+  s.p_m = {o.pose.p.x(), o.pose.p.y(), o.pose.p.z()};
+  const Eigen::Quaterniond q(o.pose.Q);
+  s.q_wxyz[0] = q.w();
+  s.q_wxyz[1] = q.x();
+  s.q_wxyz[2] = q.y();
+  s.q_wxyz[3] = q.z();
+  s.v_m_s = {o.twist_G(0), o.twist_G(1), o.twist_G(2)};
+  s.w_rad_s = {o.twist_G(3), o.twist_G(4), o.twist_G(5)};
+  for (int i = 0; i < 6; ++i) {
+    s.h_a[i] = o.h_a_G(i);
+    s.h_r[i] = o.h_r_G(i);
+    s.dof_class[i] = static_cast<std::uint8_t>(o.classes[static_cast<std::size_t>(i)]);
+  }
+  s.otd_margin_N = static_cast<float>(o.otd_margin_N);
+  s.otd_status = static_cast<std::uint8_t>(o.otd_status);
+  for (int i = 0; i < 8; ++i) s.tension_setpoint_N[i] = static_cast<float>(rep.setpoints_N(i));
+  s.hazards = rep.hazards;
+  const Eigen::Isometry3d& T = ctl.world_from_lab();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) s.world_from_lab[3 * r + c] = T.linear()(r, c);
+    s.world_from_lab[9 + r] = T.translation()(r);
+  }
+}
+
+}  // namespace
+
+Bridge::~Bridge() {
+  stop();
+}
+
+std::string Bridge::open(const BridgeOptions& opt) {
+  opt_ = opt;
+  const std::string err = mech::load_machine_file(opt.config_path, machine_);
+  if (!err.empty()) return err;
+  const std::uint16_t epoch =
+      opt.epoch != 0U ? opt.epoch : static_cast<std::uint16_t>((rt::mono_ns() / 1000) & 0xFFFF) | 1U;
+  for (std::size_t b = 0; b < 4; ++b) {
+    ports_[b] = can::open_port(opt.buses[b]);
+    if (!ports_[b].port) return "bus " + std::to_string(b) + " (" + opt.buses[b] + "): " + ports_[b].error;
+    control::ReelLinkConfig lc;
+    lc.platform = static_cast<std::uint8_t>(b / 2U);
+    lc.first_node = static_cast<std::uint8_t>((b % 2U) * 4U);
+    lc.reel_count = 4;
+    lc.ft_node = (b % 2U) == 0U;  // shipped layout: F/T on the first bus, the IMU on the second
+    lc.imu_node = (b % 2U) == 1U;
+    lc.epoch = epoch;
+    links_[b] = std::make_unique<control::ReelLink>(*ports_[b].port, lc);
+  }
+  ctl_ = std::make_unique<control::MachineController>(
+      machine_, std::array<control::ReelLink*, 4>{links_[0].get(), links_[1].get(), links_[2].get(), links_[3].get()},
+      opt.control);
+  stats_ = std::make_unique<rt::CycleStats>(kPeriodNs);
+  inbox_[0] = std::make_unique<haptics::ContactInbox>(0U);
+  inbox_[1] = std::make_unique<haptics::ContactInbox>(1U);
+  if (opt.dds) {
+    node_ = std::make_unique<dds::Node>();
+    dds::NodeOptions no;
+    no.domain = opt.domain;
+    no.machine = opt.machine;
+    const std::string e = node_->open(no);
+    if (!e.empty()) return e;
+    contacts_dds_ = std::make_unique<haptics::ContactDds>();
+    std::string ce;
+    if (!contacts_dds_->open(opt.domain, false, true, ce)) return "contact sets: " + ce;
+    for (std::size_t t = 0; t < dds::kTopics; ++t) {
+      const auto topic = static_cast<dds::Topic>(t);
+      const bool sub = topic == dds::Topic::kCommand;
+      if ((sub ? node_->reader(topic) : node_->writer(topic)) <= 0) return node_->error();
+    }
+    if (!opt.token_path.empty()) {
+      dds::Token tok{};
+      bool created = false;
+      const std::string te = dds::load_or_create_token(opt.token_path, tok, created);
+      if (!te.empty()) return "operator token: " + te;
+      verifier_ = std::make_unique<dds::Verifier>(tok);
+    }
+  }
+  return {};
+}
+
+void Bridge::start() {
+  if (running_.load() || !ctl_) return;
+  stop_ = false;
+  running_ = true;
+  rt_thread_ = std::thread([this] { rt_loop(); });
+  if (opt_.dds) dds_thread_ = std::thread([this] { dds_loop(); });
+}
+
+void Bridge::stop() {
+  stop_ = true;
+  if (rt_thread_.joinable()) rt_thread_.join();
+  if (dds_thread_.joinable()) dds_thread_.join();
+  running_ = false;
+}
+
+void Bridge::rt_loop() {
+  rt_report_ = rt::setup_current_thread(opt_.rt);
+  rt::PeriodicTimer timer(kPeriodNs);
+  timer.start(rt::mono_ns());
+  std::int64_t last_wake = -1;
+  std::array<std::uint16_t, 2> last_hazards{};
+  std::array<haptics::ContactSet, 2> sets{};
+  std::uint32_t k = 0U;
+  while (!stop_.load(std::memory_order_relaxed)) {
+    const std::int64_t wake = timer.wait();
+    const double dt_s = last_wake < 0 ? 1e-3 : static_cast<double>(wake - last_wake) * 1e-9;
+    last_wake = wake;
+    // Read: operator actions (already authorised by the DDS thread) and the newest contact sets.
+    RtOp op{};
+    while (ops_.pop(op)) {
+      switch (op) {
+        case RtOp::kEStop:
+          ctl_->estop();
+          break;
+        case RtOp::kStop:
+          ctl_->stop();
+          break;
+        case RtOp::kArm:
+          (void)ctl_->arm();  // a refusal shows in reason()
+          break;
+        case RtOp::kActivate:
+          (void)ctl_->activate();
+          break;
+        case RtOp::kReset:
+          (void)ctl_->reset();
+          break;
+      }
+    }
+    std::array<const haptics::ContactSet*, 2> fresh{nullptr, nullptr};
+    for (std::size_t f = 0; f < 2; ++f) {
+      if (inbox_[f]->take(sets[f])) fresh[f] = &sets[f];
+    }
+    // Compute and write (the controller sends the setpoints on the buses itself).
+    const control::MachineOutputs& out = ctl_->step(static_cast<double>(wake) * 1e-9, dt_s, fresh);
+    state_.store(static_cast<std::uint8_t>(out.state), std::memory_order_relaxed);
+    reason_.store(ctl_->reason(), std::memory_order_relaxed);  // static strings only
+    // Hand over to the non-real-time side: never waits; a full queue is a counted drop.
+    for (std::size_t p = 0; p < 2; ++p) {
+      const std::uint16_t appeared = static_cast<std::uint16_t>(out.platform[p].hazards & ~last_hazards[p]);
+      last_hazards[p] = out.platform[p].hazards;
+      if (appeared != 0U) {
+        HazardEvent e{wake, static_cast<std::uint8_t>(p), appeared, static_cast<std::uint8_t>(out.state), {}};
+        const char* why = (appeared & control::kHazSequence) != 0U ? ctl_->sequencer(static_cast<int>(p)).failure()
+                                                                     : ctl_->reason();
+        for (std::size_t c = 0; c + 1U < e.text.size() && why != nullptr && why[c] != '\0'; ++c) e.text[c] = why[c];
+        (void)hazards_.push(e);
+        (void)hazard_events_dds_.push(e);
+      }
+    }
+    ++k;
+    if (opt_.dds) {
+      if (k % kPlatformStateEvery == 0U) {
+        for (int p = 0; p < 2; ++p) {
+          cdli_msg_PlatformState s;
+          fill_platform(p, *ctl_, wake, s);
+          (void)pub_platform_.push(s);
+        }
+      }
+      if (k % kReelStatesEvery == 0U) {
+        for (std::size_t p = 0; p < 2; ++p) {
+          ReelSnapshot rs{};
+          rs.head.platform = static_cast<std::uint8_t>(p);
+          rs.head.stamp_ns = wake;
+          rs.head.tau_min_N = static_cast<float>(machine_.tension_min_N);
+          rs.head.tau_max_N = static_cast<float>(machine_.tension_max_N);
+          for (std::uint8_t i = 0; i < 8U; ++i) {
+            const control::ReelLink& link = *links_[p * 2U + i / 4U];
+            const control::ReelFeedback& fb = link.reel(i);
+            cdli_msg_ReelEntry& e = rs.entries[i];
+            e.node = i;
+            e.state = fb.status.state;
+            e.faults = fb.status.faults;
+            e.tension_N = fb.status.tension_N;
+            e.setpoint_N = static_cast<float>(out.platform[p].setpoints_N(i));
+            e.length_m = static_cast<float>(fb.status.length_m);
+            e.speed_m_s = fb.status.velocity_mps;
+            e.age_cycles = fb.status_age;
+            e.rx_rejects = link.rx_stats().rejected();
+            e.fw_version = fb.heartbeat.fw_version;
+            e.config_hash = fb.heartbeat.config_hash;
+          }
+          (void)pub_reels_.push(rs);
+        }
+      }
+    }
+    cycles_.store(k, std::memory_order_relaxed);
+    stats_->record(wake, rt::mono_ns(), timer.skipped());
+  }
+}
+
+void Bridge::dds_loop() {
+  std::uint32_t event_seq = 0U;
+  cdli_msg_Geometry g{};
+  for (int a = 0; a < 3; ++a) g.frame_m[a] = machine_.frame_size_m(a);
+  for (std::size_t p = 0; p < 2; ++p) {
+    const mech::PlatformModel& pm = machine_.platform[p];
+    for (std::size_t i = 0; i < 8; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        g.anchor_m[p][i][a] = pm.anchor[i](a);
+        g.attach_PF_m[p][i][a] = pm.attach_PF[i](a);
+      }
+    }
+    for (int a = 0; a < 3; ++a) {
+      g.ws_lo_m[p][a] = pm.ws.lo(a);
+      g.ws_hi_m[p][a] = pm.ws.hi(a);
+    }
+  }
+  g.tilt_deg = machine_.platform[0].ws_tilt_rad * 180.0 / 3.14159265358979323846;
+  g.tau_min_N = static_cast<float>(machine_.tension_min_N);
+  g.tau_max_N = static_cast<float>(machine_.tension_max_N);
+  (void)node_->write(dds::Topic::kGeometry, &g);
+  std::uint32_t tick = 0U;
+  while (!stop_.load(std::memory_order_relaxed)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ++tick;
+    (void)contacts_dds_->poll(*inbox_[0], *inbox_[1]);
+    // Operator commands: authority is checked here, before anything reaches the real-time side.
+    std::array<cdli_msg_Command, 8> cmds{};
+    const int n = node_->take(dds::Topic::kCommand, cmds.data(), sizeof(cdli_msg_Command), 8);
+    for (int i = 0; i < n; ++i) {
+      const cdli_msg_Command& c = cmds[static_cast<std::size_t>(i)];
+      cdli_msg_CommandReply rep{};
+      rep.nonce = c.nonce;
+      dds::Verdict v = dds::Verdict::kBadMac;
+      if (verifier_) {
+        v = verifier_->check(c, realtime_ns());
+      } else if (!dds::needs_authority(static_cast<dds::CommandOp>(c.op))) {
+        v = dds::Verdict::kNoAuthorityNeeded;
+      }
+      const bool ok = v == dds::Verdict::kOk || v == dds::Verdict::kNoAuthorityNeeded;
+      bool queued = false;
+      if (ok) {
+        switch (static_cast<dds::CommandOp>(c.op)) {
+          case dds::CommandOp::kEStop:
+            queued = ops_.push(RtOp::kEStop);
+            break;
+          case dds::CommandOp::kDisable:
+            queued = ops_.push(RtOp::kStop);
+            break;
+          case dds::CommandOp::kArm:
+          case dds::CommandOp::kClearFaults:
+            queued = ops_.push(RtOp::kArm);
+            break;
+          case dds::CommandOp::kActivate:
+          case dds::CommandOp::kSetMode:
+            queued = ops_.push(RtOp::kActivate);
+            break;
+          case dds::CommandOp::kReset:
+            queued = ops_.push(RtOp::kReset);
+            break;
+          default:
+            break;
+        }
+      }
+      rep.accepted = queued ? 1U : 0U;
+      rep.code = static_cast<std::uint16_t>(v);
+      const char* why = !ok ? dds::to_string(v) : (queued ? "queued" : "not supported by this bridge yet");
+      (void)std::snprintf(rep.text, sizeof(rep.text), "%s", why);
+      (void)node_->write(dds::Topic::kCommandReply, &rep);
+    }
+    cdli_msg_PlatformState ps{};
+    while (pub_platform_.pop(ps)) (void)node_->write(dds::Topic::kPlatformState, &ps);
+    ReelSnapshot rs{};
+    while (pub_reels_.pop(rs)) {
+      rs.head.reels = {8, 8, rs.entries.data(), false};
+      (void)node_->write(dds::Topic::kReelStates, &rs.head);
+    }
+    HazardEvent e{};
+    while (hazard_events_dds_.pop(e)) {
+      cdli_msg_SafetyEvent ev{};
+      ev.stamp_ns = e.stamp_ns;
+      ev.seq = event_seq++;
+      ev.source = 0;
+      ev.severity = 2;
+      ev.platform = e.platform;
+      ev.reel = 255;
+      ev.code = e.hazards;
+      (void)std::snprintf(ev.text, sizeof(ev.text), "platform %u: hazards 0x%04x in %.9s: %.50s", e.platform, e.hazards,
+                          control::to_string(static_cast<control::HostState>(e.host_state)), e.text.data());
+      (void)node_->write(dds::Topic::kSafetyEvent, &ev);
+    }
+    if (tick % kStatsEvery == 0U) {
+      rt::CycleSummary s;
+      if (stats_->published(s)) {
+        cdli_msg_BridgeStats bs{};
+        bs.stamp_ns = rt::mono_ns();
+        bs.cycles = s.cycles;
+        bs.misses = s.misses;
+        bs.skipped = s.skipped;
+        bs.period_p50_us = static_cast<float>(s.period_p50_us);
+        bs.period_p999_us = static_cast<float>(s.period_p999_us);
+        bs.jitter_p999_us = static_cast<float>(s.jitter_p999_us);
+        bs.compute_p50_us = static_cast<float>(s.compute_p50_us);
+        bs.compute_p99_us = static_cast<float>(s.compute_p99_us);
+        bs.compute_p999_us = static_cast<float>(s.compute_p999_us);
+        bs.compute_max_us = static_cast<float>(s.compute_max_us);
+        bs.dds_queue_drops = static_cast<std::uint32_t>(pub_platform_.drops() + pub_reels_.drops());
+        bs.rt_fifo = rt_report_.fifo ? 1U : 0U;
+        bs.rt_memory_locked = rt_report_.memory_locked ? 1U : 0U;
+        (void)node_->write(dds::Topic::kBridgeStats, &bs);
+      }
+    }
+  }
+}
+
+}  // namespace cdli::bridge

@@ -1,0 +1,9 @@
+# SPDX-License-Identifier: Apache-2.0
+add_executable(test_bridge_live test_bridge_live.cpp)
+target_link_libraries(test_bridge_live PRIVATE cdli_bridge GTest::gtest_main)
+target_compile_definitions(test_bridge_live PRIVATE CDLI_REEL_BIN="$<TARGET_FILE:cdli-reel>"
+  CDLI_CONFIG="${CMAKE_SOURCE_DIR}/host/config/cdli.yaml")
+add_dependencies(test_bridge_live cdli-reel)
+cdli_host(test_bridge_live)
+# 17 real-time processes: run alone, so that no other test's load makes a false alarm.
+gtest_discover_tests(test_bridge_live TEST_PREFIX "bridge." PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
