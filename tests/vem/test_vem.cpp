@@ -4,11 +4,13 @@
 // inputs, the byte budget, every sample accepted by the host's validation, no allocation in
 // step, determinism.
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <new>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include "ContactSet.h"
@@ -457,4 +459,54 @@ TEST(Vem, RestartedVemIsAdoptedByTheHostWithAStillFoot) {
   }
   EXPECT_EQ(accepted_after, 3);
   EXPECT_EQ(inbox.restarts(), 1U);
+}
+
+// The whole path over DDS (loopback): the material table written once before the host's reader
+// exists (transient-local: a late reader still gets it), then the VEM's samples; the host's
+// subscriber validates every one with the table it received.
+TEST(Vem, MaterialsAndSetsOverDdsLoopback) {
+  const Scene scene = shipped("mat.yaml");
+  Vem vem(scene);
+  cdli::haptics::ContactDds pub;
+  std::string err;
+  ASSERT_TRUE(pub.open(DDS_DOMAIN_DEFAULT, true, false, err)) << err;
+  MaterialWire mw;
+  cdli_haptics_msg_MaterialTable table{};
+  to_wire(vem.materials(), mw, table);
+  ASSERT_TRUE(pub.write(table));
+  cdli::haptics::ContactDds sub;
+  ASSERT_TRUE(sub.open(DDS_DOMAIN_DEFAULT, false, true, err)) << err;
+  ASSERT_TRUE(pub.wait_matched(0, 5000));
+  ASSERT_TRUE(pub.wait_matched(1, 5000));
+  cdli::haptics::ContactInbox left(0);
+  cdli::haptics::ContactInbox right(1);
+  int written = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double z = 0.05 - 0.004 * std::sin(0.2 * k);  // in and out of the foam
+    const VemOutput& o = vem.step(k * 5 * kMs, feet(pose(Vec3(0.5, 0.15, z)), pose(Vec3(0.5, -0.15, 0.045))), kI);
+    for (std::size_t f = 0; f < 2; ++f) {
+      if (!o.send[f]) continue;
+      cdli::haptics::WireStorage st;
+      cdli_haptics_msg_ContactSet w{};
+      cdli::haptics::to_wire(o.set[f], st, w);
+      ASSERT_TRUE(pub.write(w));
+      ++written;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    (void)sub.poll(left, right);
+  }
+  for (int i = 0; i < 200 && left.accepted() + right.accepted() + left.rejected() + right.rejected() <
+                                 static_cast<std::uint64_t>(written);
+       ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    (void)sub.poll(left, right);
+  }
+  EXPECT_EQ(sub.materials().count, static_cast<int>(scene.materials.size()));
+  ASSERT_NE(sub.materials().find(2), nullptr);
+  EXPECT_EQ(sub.materials().find(2)->kind, cdli::haptics::MaterialKind::kSoft);
+  EXPECT_EQ(left.rejected() + right.rejected(), 0U);
+  // Best effort on loopback: (nearly) everything arrives; at least the last set of each foot.
+  EXPECT_GE(left.accepted() + right.accepted(), static_cast<std::uint64_t>(written) * 9 / 10);
+  EXPECT_EQ(left.last_good().material.id, 2);
+  EXPECT_GT(right.last_good().count, 0);
 }

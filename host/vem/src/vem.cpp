@@ -32,6 +32,25 @@ const char* to_string(SampleKind k) {
   return "?";
 }
 
+void to_wire(const haptics::MaterialTable& in, MaterialWire& storage, cdli_haptics_msg_MaterialTable& out) {
+  const int n = std::clamp(in.count, 0, haptics::kMaxMaterials);
+  for (int i = 0; i < n; ++i) {
+    const haptics::Material& m = in.materials[static_cast<std::size_t>(i)];
+    cdli_haptics_msg_Material& w = storage.m[static_cast<std::size_t>(i)];
+    w.id = m.id;
+    w.kind = m.kind == haptics::MaterialKind::kSoft ? 1U : 0U;
+    w.stiffness_N_m = static_cast<float>(m.stiffness_N_m);
+    w.damping_N_s_m = static_cast<float>(m.damping_N_s_m);
+    w.inertia_kg = static_cast<float>(m.inertia_kg);
+    w.mu_s = static_cast<float>(m.mu_s);
+    w.mu_c = static_cast<float>(m.mu_c);
+    w.restitution = static_cast<float>(m.restitution);
+  }
+  out.version = in.version;
+  out.materials = {static_cast<std::uint32_t>(haptics::kMaxMaterials), static_cast<std::uint32_t>(n), storage.m.data(),
+                   false};
+}
+
 Vem::Vem(const Scene& scene, const VemConfig& cfg)
     : cfg_(cfg), world_(scene, cfg.ode_contacts), materials_(scene.material_table()) {
   cfg_.rate_hz = std::clamp(std::isfinite(cfg_.rate_hz) ? cfg_.rate_hz : 200.0, 100.0, 10000.0);

@@ -27,6 +27,7 @@
 #include <array>
 #include <cstdint>
 
+#include "ContactSet.h"
 #include "cdli/haptics/contact_set.hpp"
 #include "cdli/vem/collision.hpp"
 #include "cdli/vem/scene.hpp"
@@ -73,6 +74,12 @@ struct VemStats {
   std::array<std::uint64_t, 2> points_capped{};   // queries with more distinct points than the cap
   std::array<std::uint64_t, 2> depth_clamped{};   // queries with a point deeper than max_penetration_m
 };
+
+// The material table as its DDS sample (for ContactDds::write); `out` points into `storage`.
+struct MaterialWire {
+  std::array<cdli_haptics_msg_Material, haptics::kMaxMaterials> m{};
+};
+void to_wire(const haptics::MaterialTable& in, MaterialWire& storage, cdli_haptics_msg_MaterialTable& out);
 
 class Vem {
  public:
