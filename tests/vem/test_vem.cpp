@@ -372,13 +372,16 @@ TEST(Vem, EverySampleIsAcceptedByTheHost) {
   }
 }
 
-TEST(Vem, StepAllocatesNothing) {
+TEST(Vem, StepAndGroundAllocateNothing) {
   Vem demo(shipped("demo.yaml"));
   Vem terrain(shipped("terrain.yaml"));
   const int n = cases();
   auto walk = [&](int k) {
     const double s = 0.002 * k;
     (void)demo.step(k * 5 * kMs, feet(pose(Vec3(22.0 + s, 0.15, 0.148)), pose(Vec3(22.4 + s, -0.15, 0.296))), kI);
+    GroundHit hit;  // the walker's terrain query: also allocation-free
+    (void)terrain.ground(-0.9 + 0.0137 * (k % 400), -1.4 + 0.0071 * (k % 400), hit);
+    (void)demo.ground(0.19 * (k % 400), 0.15, hit);
     (void)terrain.step(k * 5 * kMs,
                        feet(pose(Vec3(0.2 + s, 0.1, 0.01), rpy_rad(0, 0.02, s)), pose(Vec3(0.5 + s, -0.1, 0.0))), kI);
   };

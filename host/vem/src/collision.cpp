@@ -121,6 +121,7 @@ World::World(const Scene& scene, int ode_contacts)
     bottom_m_ = -1.0;
   }
   foot_ = dCreateBox(nullptr, 0.26, 0.10, 0.08);
+  ray_ = dCreateRay(nullptr, 2.0e4);
   // OPCODE keeps a per-thread list of the triangles a box overlaps and grows it on demand: one
   // box over each whole mesh sizes it for every later query of this thread (no allocation then).
   std::array<dContactGeom, kOdeBuffer> buf{};
@@ -134,8 +135,21 @@ World::World(const Scene& scene, int ode_contacts)
     dGeomSetPosition(cover, c.x(), c.y(), c.z());
     (void)dCollide(cover, g.g, kOdeBuffer, buf.data(), sizeof(dContactGeom));
     dGeomDestroy(cover);
+    // The same for the ray's list of hit triangles (ground()): rays along the mesh's diagonals
+    // at several heights cross far more triangles than any vertical ray can.
+    const Vec3 d = hi - lo;
+    for (int k = 0; k <= 4; ++k) {
+      const double z = lo.z() + d.z() * k / 4.0;
+      for (int diag = 0; diag < 2; ++diag) {
+        const Vec3 from(lo.x(), diag == 0 ? lo.y() : hi.y(), z);
+        const Vec3 dir(d.x(), diag == 0 ? d.y() : -d.y(), 0.0);
+        dGeomRaySetLength(ray_, dir.norm() + 1e-3);
+        const Vec3 u = dir.normalized();
+        dGeomRaySet(ray_, from.x(), from.y(), from.z(), u.x(), u.y(), u.z());
+        (void)dCollide(ray_, g.g, kOdeBuffer, buf.data(), sizeof(dContactGeom));
+      }
+    }
   }
-  ray_ = dCreateRay(nullptr, 2.0e4);
 }
 
 World::~World() {
