@@ -10,8 +10,8 @@
 
 #include "can/can_backends.hpp"
 #include "cdli/control/reel_link.hpp"
+#include "cdli/mechanics/geometry.hpp"
 #include "cdli/plant/reel_plant.hpp"
-#include "common.hpp"
 #include "core/param_store.hpp"
 #include "core/reel_controller.hpp"
 #include "fake_hal.hpp"
@@ -63,15 +63,16 @@ struct FwMachine {
   std::vector<std::unique_ptr<can::CanPort>> host_ports;
   std::vector<std::unique_ptr<ReelLink>> links;  // platform * 2 + bus
 
-  FwMachine(const std::string& tag, int platforms) {
+  FwMachine(const mech::Machine& machine, const std::string& tag, int platforms) {
     clock.t_us = 1000U;
     for (std::uint8_t p = 0U; p < platforms; ++p) {
       for (std::uint8_t b = 0U; b < 2U; ++b) {
         const std::string bus = "mem:" + tag + "-p" + std::to_string(p) + "b" + std::to_string(b);
         for (std::uint8_t k = 0U; k < 4U; ++k) {
           const auto node = static_cast<std::uint8_t>(b * 4U + k);
-          const mech::PlatformModel& pm = machine().platform[p];
-          reels.push_back(std::make_unique<FwReel>(clock, bus, p, node, oracle_lengths(pm, pm.home)(node)));
+          const mech::PlatformModel& pm = machine.platform[p];
+          const double rho_home_m = (pm.anchor[node] - pm.home.p - pm.home.Q * pm.attach_PF[node]).norm();
+          reels.push_back(std::make_unique<FwReel>(clock, bus, p, node, rho_home_m));
         }
         host_ports.push_back(can::open_port(bus).port);
         ReelLinkConfig cfg;

@@ -28,7 +28,7 @@ struct Rig {
   MachineController mc;
   double t{0.0};
   explicit Rig(const std::string& tag)
-      : m(tag, 2),
+      : m(machine(), tag, 2),
         mc(machine(), {m.links[0].get(), m.links[1].get(), m.links[2].get(), m.links[3].get()}, no_sensors()) {}
   const MachineOutputs& cycle() {
     t += 1e-3;

@@ -46,7 +46,7 @@ SeqRequest cycle(FwMachine& m, Sequencer& seq, double track_N, std::uint16_t k) 
 }  // namespace
 
 TEST(Sequencer, EightFirmwareReelsGoFromBootToActiveAndTrack) {
-  FwMachine m("ctl-seq-a", 1);
+  FwMachine m(machine(), "ctl-seq-a", 1);
   const auto home = home_lengths();
   SequencerConfig cfg;
   cfg.cable_EA_N = machine().reel.cable_EA_N;
@@ -76,7 +76,7 @@ TEST(Sequencer, EightFirmwareReelsGoFromBootToActiveAndTrack) {
 }
 
 TEST(Sequencer, LatchedReelsAreClearedFirst_MilestonesHold) {
-  FwMachine m("ctl-seq-b", 1);
+  FwMachine m(machine(), "ctl-seq-b", 1);
   // Every reel latches ESTOP from a broadcast before the sequence starts.
   for (int i = 0; i < 5; ++i) m.step_reels();
   (void)m.links[0]->heartbeat(HostState::kBoot, true);
@@ -102,7 +102,7 @@ TEST(Sequencer, LatchedReelsAreClearedFirst_MilestonesHold) {
 }
 
 TEST(Sequencer, AReelThatNeverAnswers_FailsTheSequenceNamingIt) {
-  FwMachine m("ctl-seq-c", 1);
+  FwMachine m(machine(), "ctl-seq-c", 1);
   m.reel(0, 6).silent = true;
   SequencerConfig cfg;
   cfg.wait_nodes_cycles = 300;

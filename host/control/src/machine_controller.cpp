@@ -94,6 +94,15 @@ void MachineController::fill_inputs(int k, double now_s, double dt_s, const hapt
       r.faults = fb.status.faults;
       r.valid = fb.status_age <= cfg_.safety.reel_stale_cycles;
     }
+    // What the reel holds: the last track setpoint, tau_min in the hold modes, unknown otherwise.
+    const PlatformReport& rep = out_.platform[ku];
+    if (rep.setpoints_sent && rep.mode == SetpointMode::kTrack) {
+      r.setpoint_N = rep.setpoints_N(n);
+    } else if (rep.setpoints_sent && rep.mode == SetpointMode::kHoldMinimum) {
+      r.setpoint_N = machine_.tension_min_N;
+    } else {
+      r.setpoint_N = -1.0;
+    }
     in.reels[n] = r;
     if (cfg_.safety.redistribute_lost_reel && tracking_[ku] && (latched(r.state) || !r.valid)) {
       // A lost reel holds tau_min by its own safe action: the OTD counts its cable at tau_min

@@ -151,7 +151,9 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   mech::Lengths rho;
   for (int i = 0; i < kCables; ++i) {
     const ReelInput& r = in.reels[static_cast<std::size_t>(i)];
-    const double t_N = std::isfinite(r.tension_N) ? std::max(0.0, r.tension_N) : 0.0;
+    const bool use_sp = cfg_.stretch_from_setpoint && std::isfinite(r.setpoint_N) && r.setpoint_N >= 0.0;
+    const double t_raw = use_sp ? r.setpoint_N : r.tension_N;
+    const double t_N = std::isfinite(t_raw) ? std::max(0.0, t_raw) : 0.0;
     rho(i) = (cfg_.elastic_correction && cable_EA_N_ > 0.0) ? r.length_m * (1.0 + t_N / cable_EA_N_) : r.length_m;
     if (!r.valid) o.flags |= kFlagReelStale;
     const bool latched = r.state == protocol::ReelState::kTimeout || r.state == protocol::ReelState::kFault ||

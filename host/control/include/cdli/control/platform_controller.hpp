@@ -43,7 +43,8 @@ struct ReelInput {
   double velocity_m_s{0.0};
   protocol::ReelState state{protocol::ReelState::kBoot};
   std::uint16_t faults{0};
-  bool valid{false};  // a status accepted recently enough (ReelLink age <= the limit)
+  bool valid{false};        // a status accepted recently enough (ReelLink age <= the limit)
+  double setpoint_N{-1.0};  // the tension this reel was last told to hold (< 0: unknown)
 };
 
 struct PlatformInputs {
@@ -109,8 +110,13 @@ struct PlatformControllerConfig {
   // second differences of the DKP poses (exact on smooth motion, noisy on measured lengths).
   bool imu_acceleration{true};
   // The reels measure unstretched cable (encoder); the DKP needs the geometric length,
-  // rho = l (1 + T / EA) at the measured tension T (k = EA / l). False: rho = l.
+  // rho = l (1 + T / EA) (k = EA / l). False: rho = l.
   bool elastic_correction{true};
+  // T for that correction: the reel's setpoint when known (noise-free; the reel tracks it),
+  // else the measured tension. 1.5 N of sensor noise is 37 um of length on a 3.7 m cable,
+  // which differentiated at 1 kHz is ~50 mm/s of velocity noise, and the passivity controller
+  // turns velocity noise into force.
+  bool stretch_from_setpoint{true};
   // The safety hold (a controlled stop): a PD on the pose at the moment the hold began, in every
   // DOF (admittance), replacing h_o after a blend of hold_blend_s.
   double hold_kp_N_m{3.0e4};
