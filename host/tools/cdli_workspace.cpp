@@ -327,7 +327,8 @@ std::string fmt_pose(const Pose& p) {
   return b;
 }
 
-std::string draw(const std::string& dir, const std::string& name, const PlatformStats& st, const Grid& g, bool xz) {
+std::string draw(const std::string& dir, const std::string& name, const PlatformStats& st, const Grid& g, bool xz,
+                 double tilt_deg) {
   cdli::util::Plot plot;
   cdli::util::Series s;
   s.title = "margin";
@@ -351,8 +352,10 @@ std::string draw(const std::string& dir, const std::string& name, const Platform
     }
   }
   plot.series.push_back(s);
-  plot.title = name + " platform: design-set tension margin (N), worst over " + std::string(xz ? "y" : "z") +
-               " and all orientations (+-15 deg); feasible where > 0";
+  char tilt[32];
+  std::snprintf(tilt, sizeof tilt, "+-%.0f deg", tilt_deg);
+  plot.title = name + " platform: tension margin (N) for the checked load, worst over " + std::string(xz ? "y" : "z") +
+               " and all orientations (" + tilt + "); feasible where > 0";
   plot.xlabel = "x (m)";
   plot.ylabel = xz ? "z (m)" : "y (m)";
   plot.width_px = 1000;
@@ -468,7 +471,8 @@ int main(int argc, char** argv) {
     }
     if (st.singular > 0) pass = false;
     if (!o.png_dir.empty()) {
-      for (bool xz : {true, false}) std::printf("  png: %s\n", draw(o.png_dir, pm.name, st, g, xz).c_str());
+      for (bool xz : {true, false})
+        std::printf("  png: %s\n", draw(o.png_dir, pm.name, st, g, xz, pm.ws_tilt_rad * 180 / M_PI).c_str());
     }
   }
   PairSet set;
