@@ -115,8 +115,9 @@ TEST(SilFaults, EncoderLossIsAnEncoderFault) {
 
 TEST(SilFaults, AReelThatStopsAnsweringIsStaleAtTheHostWithinFourCycles) {
   const auto o = run_fault("reel-silent@0.2,reel=6");
-  // The reel itself is healthy: its firmware has nothing to detect.
-  EXPECT_LT(o.fw_detect_s, 0.0);
+  // The reel itself is healthy: its firmware has nothing to detect before the host reacts (what
+  // it sees later is the consequence of the host's controlled stop).
+  EXPECT_TRUE(o.fw_detect_s < 0.0 || o.fw_detect_s > o.host_detect_s) << o.fw_reaction;
   EXPECT_GE(o.host_detect_s, 0.0);
   EXPECT_LE(o.host_detect_s, 0.0045);
   EXPECT_NE(o.host_reaction.find("reel 6 stale"), std::string::npos) << o.host_reaction;

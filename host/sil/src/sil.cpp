@@ -367,6 +367,71 @@ struct Sil::Impl {
     }
   }
 
+  // The static host's pose hold: DKP from the reported lengths (warm start), a PD toward the home
+  // pose on top of the weight, OTD each cycle. It only keeps an otherwise open-loop platform from
+  // drifting away on the reels' tracking errors (constant tensions are neutrally stable in pose).
+  static constexpr double kHoldKp_N_m = 800.0;
+  static constexpr double kHoldKd_N_s_m = 60.0;
+  static constexpr double kHoldKp_Nm_rad = 30.0;
+  static constexpr double kHoldKd_Nm_s_rad = 0.8;
+  std::array<mech::Pose, 2> hold_est{};
+  std::array<mech::Vec3, 2> hold_v{};
+  std::array<mech::Vec3, 2> hold_w{};
+  std::array<bool, 2> hold_have{false, false};
+
+  void hold_pose() {
+    for (int k = 0; k < 2; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      const auto& pm = machine.platform[ku];
+      mech::Lengths paid = mech::Lengths::Zero();
+      mech::Lengths T = mech::Lengths::Zero();
+      bool ok = true;
+      for (int j = 0; j < 8; ++j) {
+        const ReelView& v = hosts[static_cast<std::size_t>(2 * k + j / 4)]->reel(j % 4);
+        ok = ok && v.seen && v.status.state == static_cast<std::uint8_t>(protocol::ReelState::kActive);
+        paid(j) = v.status.length_m;
+        T(j) = static_cast<double>(v.status.tension_N);
+      }
+      if (!ok) {
+        hold_have[ku] = false;
+        continue;
+      }
+      const mech::DkpResult r = mech::dkp(pm, paid, hold_have[ku] ? hold_est[ku] : pm.home);
+      // Inconsistent is a converged pose whose residual shows the cable stretch the homing
+      // offset did not include (about 1 mm): good enough to hold a pose.
+      if (r.status != mech::DkpStatus::Ok && r.status != mech::DkpStatus::Inconsistent) continue;
+      if (hold_have[ku]) {
+        // First-order filtered differences: the hold needs damping, not a clean twist.
+        const mech::Vec3 v = (r.pose.p - hold_est[ku].p) / 1e-3;
+        const mech::Vec3 w = mech::rotvec_log(r.pose.Q * hold_est[ku].Q.transpose()) / 1e-3;
+        hold_v[ku] += 0.5 * (v - hold_v[ku]);
+        hold_w[ku] += 0.5 * (w - hold_w[ku]);
+      } else {
+        hold_v[ku].setZero();
+        hold_w[ku].setZero();
+      }
+      hold_est[ku] = r.pose;
+      hold_have[ku] = true;
+      mech::Kinematics kin;
+      mech::ikp(pm, r.pose, kin);
+      const mech::Vec3 cm = r.pose.p + r.pose.Q * pm.com_PF;
+      mech::Wrench h = -mech::weight_wrench_cm(pm);
+      h.head<3>() += kHoldKp_N_m * (pm.home.p - r.pose.p) - kHoldKd_N_s_m * hold_v[ku];
+      h.tail<3>() +=
+          kHoldKp_Nm_rad * mech::rotvec_log(pm.home.Q * r.pose.Q.transpose()) - kHoldKd_Nm_s_rad * hold_w[ku];
+      h -= mech::shift_wrench(cfg.foot_wrench_G[ku], r.pose.p, cm);
+      mech::OtdProblem prob;
+      prob.W = kin.W_cm;
+      prob.h = h;
+      prob.tau_min.setConstant(machine.tension_min_N + 40.0);
+      prob.tau_max.setConstant(machine.tension_max_N - 100.0);
+      prob.scale_from_ref = true;
+      prob.h_ref = -mech::weight_wrench_cm(pm);
+      const mech::OtdResult res = mech::solve_otd(prob);
+      if (res.status == mech::OtdStatus::Ok || res.status == mech::OtdStatus::Scaled) setpoints[ku] = res.tau;
+    }
+  }
+
   void host_cycle() {
     const auto t0 = std::chrono::steady_clock::now();
     for (auto& h : hosts) h->receive();
@@ -384,6 +449,7 @@ struct Sil::Impl {
         }
       }
     }
+    hold_pose();
     for (int b = 0; b < kBuses; ++b) {
       const int k = b / 2;
       std::array<float, kReelsPerBus> sp{};
@@ -407,7 +473,7 @@ struct Sil::Impl {
       all = t_active_s >= 0.0 && fixture_release <= 0.0;
     }
     if (all && t_running_s < 0.0) t_running_s = now_s();
-    const bool running = t_running_s >= 0.0;
+    const bool running = t_running_s >= 0.0 && now_s() >= t_running_s + cfg.stats_from_s;
     for (int r = 0; r < kReels; ++r) {
       const double T = plant->tension_N(r / 8, r % 8);
       sum.tension_hash = fnv1a(sum.tension_hash, &T, sizeof(T));
@@ -866,9 +932,13 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
   for (auto& n : im->reels) n->ctl->init();
   im->compute_static_setpoints();
   if (cfg.host == HostKind::kController) {
+    control::MachineControllerConfig mcc;
+    mcc.platform.imu_acceleration = cfg.imu_acceleration;
     im->mc = std::make_unique<control::MachineController>(
-        im->machine, std::array<control::ReelLink*, 4>{im->links[0].get(), im->links[1].get(), im->links[2].get(),
-                                                       im->links[3].get()});
+        im->machine,
+        std::array<control::ReelLink*, 4>{im->links[0].get(), im->links[1].get(), im->links[2].get(),
+                                          im->links[3].get()},
+        mcc);
   }
   if (!cfg.scene_file.empty()) {
     auto scene = vem::load_scene(cfg.scene_file, error);

@@ -57,6 +57,9 @@ struct SilConfig {
   double gait_cadence_steps_min{105.0};
   double body_mass_kg{67.0};
   double walk_from_s{0.5};  // the walker starts this long after the machine is ACTIVE
+  // Passed to the controller (PlatformControllerConfig::imu_acceleration): the inertia
+  // compensation (1) from the IMU (true) or from the DKP pose differences (false).
+  bool imu_acceleration{true};
   double duration_s{5.0};
   std::uint64_t seed{1U};
   std::uint32_t fw_period_us{200U};  // the firmware's control period (the MCU's 5 kHz)
@@ -67,6 +70,9 @@ struct SilConfig {
   std::array<mech::Wrench, 2> foot_wrench_G{mech::Wrench::Zero(), mech::Wrench::Zero()};
   double foot_wrench_from_s{0.1};  // measured from ACTIVE in controller mode
   std::vector<FaultSpec> faults;
+  // The per-cable statistics start this long after the machine first runs (all reels ACTIVE):
+  // 0 counts the switch from the firmware's pretension (held at exactly tau_min) too.
+  double stats_from_s{0.0};
   // Record the traces (for the report's plots) every `trace_every_ms` host cycles; 0: none.
   int trace_every_ms{0};
 };

@@ -1,0 +1,118 @@
+// SPDX-License-Identifier: Apache-2.0
+// The closed loop: the real host (MachineController, Sequencer, ReelLinks) boots the 16 firmware
+// cores to ACTIVE over the in-memory buses, the VEM and the walker in the loop, deterministic;
+// and the closed-loop figures of issue 7 section 7.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "cdli/sil/sil.hpp"
+#include "core/reel_controller.hpp"
+
+using namespace cdli;
+
+namespace {
+
+#if defined(CDLI_SANITIZE)
+constexpr double kScale = 0.25;  // ASan/UBSan run ~5-10x slower: shorter runs, same checks
+#else
+constexpr double kScale = 1.0;
+#endif
+
+std::unique_ptr<sil::Sil> make(const sil::SilConfig& cfg) {
+  std::string err;
+  auto s = sil::Sil::create(cfg, err);
+  EXPECT_TRUE(s) << err;
+  return s;
+}
+
+sil::SilConfig walk_config(double duration_s) {
+  sil::SilConfig cfg;
+  cfg.scene_file = std::string(CDLI_SCENE_DIR) + "/demo.yaml";
+  cfg.gait = sil::GaitKind::kFile;
+  cfg.gait_file = CDLI_GAIT_FILE;
+  cfg.duration_s = duration_s;
+  return cfg;
+}
+
+}  // namespace
+
+TEST(SilLoop, GivenTheRealHostWhenBootingThenTheSequencerBringsAllSixteenReelsToActive) {
+  sil::SilConfig cfg;
+  cfg.duration_s = 0.2;
+  auto s = make(cfg);
+  ASSERT_TRUE(s);
+  double t_active = -1.0;
+  bool all_active_then = false;
+  for (int i = 0; i < 200 && t_active < 0.0; ++i) {
+    s->step_ms();
+    if (s->host_state() == "ACTIVE") {
+      t_active = s->time_s();
+      int n = 0;
+      for (int r = 0; r < 16; ++r) n += s->reel(r).state() == protocol::ReelState::kActive ? 1 : 0;
+      all_active_then = n == 16;
+    }
+  }
+  EXPECT_GT(t_active, 0.0);
+  EXPECT_LT(t_active, 0.2);
+  EXPECT_TRUE(all_active_then);
+  // The homing fixture held the plate through the sequence: the host's DKP pose starts at home.
+  const auto& home = s->machine().platform[0].home.p;
+  EXPECT_LT((s->plant().state(0).p - home).norm(), 1e-3);
+}
+
+TEST(SilLoop, GivenVemAndWalkerInTheLoopWhenRunTwiceWithOneSeedThenBitIdentical) {
+  const double d = 0.7 + 0.3 * kScale;  // the walker starts 0.5 s after ACTIVE (~0.04 s)
+  auto a = make(walk_config(d));
+  auto b = make(walk_config(d));
+  ASSERT_TRUE(a && b);
+  a->run();
+  b->run();
+  EXPECT_EQ(a->summary().tension_hash, b->summary().tension_hash);
+  EXPECT_EQ(a->summary().loop.vem_samples, b->summary().loop.vem_samples);
+  EXPECT_GT(a->summary().loop.vem_samples, 0U);
+  EXPECT_GT(a->summary().loop.walk_time_s, 0.1);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(a->plant().state(k).p, b->plant().state(k).p);
+  }
+}
+
+// The closed-loop figures (issue 7 section 7). DISABLED: with the host controller as of this
+// commit, a free or loaded platform does not stay ACTIVE: within ~0.1 s of ACTIVE the platform
+// oscillates (the inertia compensation (1) from the IMU cancels the platform's own mass, so the
+// null-force loop has no mass left to be stable with behind the reels' lag), a firmware reel
+// latches cable-cut (a tension collapse under command) and the host stops that platform
+// (SAFE_STOP, hazards reel-fault + dkp + otd + workspace). The asserts are the figures as
+// specified; enable them once the controller holds a platform (see docs/sil.md).
+TEST(SilLoop, DISABLED_RigidFloorUnderOnePointOneBodyWeightPenetratesAtMostTwoMillimetres) {
+  sil::SilConfig cfg;
+  cfg.scene_file = std::string(CDLI_SCENE_DIR) + "/floor.yaml";
+  cfg.duration_s = 1.5;
+  cfg.foot_wrench_G[0](2) = -1.1 * 67.0 * 9.80665;
+  cfg.foot_wrench_from_s = 0.3;
+  auto s = make(cfg);
+  ASSERT_TRUE(s);
+  s->run();
+  const auto& sum = s->summary();
+  EXPECT_EQ(sum.loop.host_state, "ACTIVE");
+  EXPECT_GT(sum.loop.max_contact_force_N[0], 700.0);
+  EXPECT_LE(sum.loop.max_penetration_m[0], 0.002);
+}
+
+TEST(SilLoop, DISABLED_WalkSixtySecondsOverTheDemoScene) {
+  auto s = make(walk_config(60.0));
+  ASSERT_TRUE(s);
+  s->run();
+  const auto& sum = s->summary();
+  const auto& L = sum.loop;
+  EXPECT_EQ(L.host_state, "ACTIVE");
+  EXPECT_NEAR(L.avatar_speed_m_s, L.gait_speed_m_s, 0.1 * L.gait_speed_m_s);
+  EXPECT_EQ(L.stairs_climbed, 3);
+  EXPECT_LE(std::fabs(L.walker_mean_xy_m[0]), 0.3);
+  EXPECT_LE(std::fabs(L.walker_mean_xy_m[1]), 0.3);
+  EXPECT_TRUE(sum.all_within_limits);
+  EXPECT_LE(L.max_switch_setpoint_step_N, 50.0);
+  EXPECT_LE(L.swing_h_a_rms_N[0], 20.0);
+  EXPECT_LE(L.swing_h_a_rms_N[1], 20.0);
+}
