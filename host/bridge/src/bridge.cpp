@@ -63,7 +63,7 @@ Bridge::~Bridge() {
 
 std::string Bridge::open(const BridgeOptions& opt) {
   opt_ = opt;
-  const std::string err = mech::load_machine_file(opt.config_path, machine_);
+  std::string err = mech::load_machine_file(opt.config_path, machine_);
   if (!err.empty()) return err;
   const std::uint16_t epoch =
       opt.epoch != 0U ? opt.epoch : static_cast<std::uint16_t>((rt::mono_ns() / 1000) & 0xFFFF) | 1U;
@@ -90,7 +90,7 @@ std::string Bridge::open(const BridgeOptions& opt) {
     dds::NodeOptions no;
     no.domain = opt.domain;
     no.machine = opt.machine;
-    const std::string e = node_->open(no);
+    std::string e = node_->open(no);
     if (!e.empty()) return e;
     contacts_dds_ = std::make_unique<haptics::ContactDds>();
     std::string ce;
