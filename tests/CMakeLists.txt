@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 include(GoogleTest)
+add_subdirectory(support)
 add_subdirectory(common)
 add_subdirectory(tools)
 add_subdirectory(can)

@@ -26,6 +26,7 @@ foreach(t test_geometry test_kinematics test_otd test_compensation test_workspac
 endforeach()
 # The stretch test checks the DKP correction against the plant's cable model.
 target_link_libraries(mech_test_kinematics PRIVATE cdli_plant)
+target_link_libraries(mech_test_noalloc PRIVATE cdli_test_alloc)
 
 # cdli-otd answers a hand-checked problem (W = [I 1 -1], h = 10: tau_7 - tau_6 >= 20 binds).
 add_test(NAME mech.cdli_otd_tool COMMAND sh -c

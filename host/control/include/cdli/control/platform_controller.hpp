@@ -112,11 +112,13 @@ struct PlatformControllerConfig {
   // The reels measure unstretched cable (encoder); the DKP needs the geometric length,
   // rho = l (1 + T / EA) (k = EA / l). False: rho = l.
   bool elastic_correction{true};
-  // T for that correction: the reel's setpoint when known (noise-free; the reel tracks it),
-  // else the measured tension. 1.5 N of sensor noise is 37 um of length on a 3.7 m cable,
-  // which differentiated at 1 kHz is ~50 mm/s of velocity noise, and the passivity controller
-  // turns velocity noise into force.
-  bool stretch_from_setpoint{true};
+  // T for that correction: the measured tension (exact: d = l (1 + T / EA) holds at every
+  // instant), or with this set the reel's setpoint (noise-free, but off by the reel's tracking
+  // error in transients). 1.5 N of sensor noise is 37 um on a 3.7 m cable, ~50 mm/s of
+  // velocity noise when differentiated at 1 kHz. On the fixed-cable firmware rig the setpoint
+  // variant drifts the pose and the measured one does not (docs/control.md); the closed loop
+  // on the plant decides.
+  bool stretch_from_setpoint{false};
   // The safety hold (a controlled stop): a PD on the pose at the moment the hold began, in every
   // DOF (admittance), replacing h_o after a blend of hold_blend_s.
   double hold_kp_N_m{3.0e4};
