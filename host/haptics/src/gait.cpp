@@ -61,6 +61,14 @@ std::vector<std::string> split_ws(const std::string& line) {
   return out;
 }
 
+// Concatenation without temporaries (clang-tidy's performance-inefficient-string-concatenation).
+template <class... A>
+std::string cat(const A&... a) {
+  std::string s;
+  ((s += a), ...);
+  return s;
+}
+
 std::string trim(const std::string& s) {
   const auto a = s.find_first_not_of(" \t");
   if (a == std::string::npos) return {};
@@ -104,8 +112,7 @@ std::optional<MotTable> parse_mot(const std::string& text, const std::string& na
       if (lk == "mass" || lk == "mass_kg" || lk == "subject_mass" || lk == "subject_mass_kg" || lk == "body_mass" ||
           lk == "body_mass_kg") {
         if (!to_double(val, v) || !(v > 0.0)) {
-          error =
-              name + ":" + std::to_string(lineno) + ": header key '" + key + "': not a positive mass: '" + val + "'";
+          error = cat(name, ":", std::to_string(lineno), ": header key '", key, "': not a positive mass: '", val, "'");
           return std::nullopt;
         }
         t.header_mass_kg = v;
@@ -266,7 +273,7 @@ std::optional<std::array<FootColumns, 2>> parse_column_map(const std::string& te
     const auto eq = line.find('=');
     const std::string at = name + ":" + std::to_string(lineno) + ": ";
     if (eq == std::string::npos) {
-      error = at + "expected 'key = value', got '" + line + "'";
+      error = cat(at, "expected 'key = value', got '", line, "'");
       return std::nullopt;
     }
     const std::string key = trim(line.substr(0, eq));
@@ -288,7 +295,7 @@ std::optional<std::array<FootColumns, 2>> parse_column_map(const std::string& te
     } else if (foot == "right") {
       f = 1;
     } else {
-      error = at + "unknown key '" + key + "' (time, left.force, left.cop, left.torque, right.force, ...)";
+      error = cat(at, "unknown key '", key, "' (time, left.force, left.cop, left.torque, right.force, ...)");
       return std::nullopt;
     }
     std::array<std::string, 3>* dst = nullptr;
@@ -296,11 +303,11 @@ std::optional<std::array<FootColumns, 2>> parse_column_map(const std::string& te
     if (what == "cop") dst = &c[f].cop;
     if (what == "torque") dst = &c[f].torque;
     if (dst == nullptr) {
-      error = at + "unknown key '" + key + "' (force, cop or torque after '" + foot + ".')";
+      error = cat(at, "unknown key '", key, "' (force, cop or torque after '", foot, ".')");
       return std::nullopt;
     }
     if (vals.size() != 3) {
-      error = at + "'" + key + "' takes three column names (x y z), got " + std::to_string(vals.size());
+      error = cat(at, "'", key, "' takes three column names (x y z), got ", std::to_string(vals.size()));
       return std::nullopt;
     }
     for (std::size_t k = 0; k < 3; ++k) (*dst)[k] = vals[k];

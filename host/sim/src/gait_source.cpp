@@ -129,7 +129,7 @@ std::optional<GaitSource> GaitSource::from_file(const GaitFileOptions& opt, std:
   for (std::size_t f = 0; f < 2; ++f) {
     auto g = gait::convert(*table, cols[f], opt.convert, error);
     if (!g) {
-      error = std::string(f == 0 ? "left" : "right") + " foot: " + error;
+      error.insert(0, f == 0 ? "left foot: " : "right foot: ");
       return std::nullopt;
     }
     feet[f] = std::move(*g);

@@ -38,16 +38,21 @@ bool valid(const PlatformKinematics& k) {
          k.pose.Q.determinant() > 0.0;
 }
 
-// Phases of the swing (fractions of its duration): rise to the apex, advance, descend.
-constexpr double kRiseEnd = 0.35;
-constexpr double kDescendStart = 0.65;
-constexpr double kAdvanceStart = 0.15;
-constexpr double kAdvanceEnd = 0.85;
+// Phases of the swing (fractions of its duration): rise to the apex, advance, descend. The
+// advance spans 84 % of the swing so that the real gait's (0.43 m in 0.43 s) peaks at 19 m/s^2,
+// inside the walker's 20 m/s^2 fore-aft design box (cdli.yaml walker.max_lin_acc_m_s2).
+constexpr double kRiseEnd = 0.30;
+constexpr double kDescendStart = 0.70;
+constexpr double kAdvanceStart = 0.08;
+constexpr double kAdvanceEnd = 0.92;
 // Landing height re-planned with the latest terrain until this fraction, then frozen.
 constexpr double kReplanUntil = 0.5;
 constexpr double kReplanRate_m_s = 1.0;  // the planned landing height moves at most this fast
 constexpr double kMinSwing_s = 0.15;     // a swing entered with less left holds its pose
 constexpr double kBeltFilter_s = 0.1;
+// The swing starts at the platform's lift-off velocity v0 (carried by the belt), so the leg's
+// damping does not kick it: v0 t exp(-t / tau) is added, zero at both ends, 1 cm at most.
+constexpr double kLiftOffTau_s = 0.05;
 
 }  // namespace
 
@@ -130,6 +135,10 @@ void Walker::swing_reference(const Swing& sw, double t_s, Pose& p_d, Vec3& v_d, 
     p_d.p.z() = sw.apex_z + (sw.target.z() - sw.apex_z) * mj(r);
     v_d.z() = (sw.target.z() - sw.apex_z) * mj_d(r) / ((1.0 - kDescendStart) * T);
   }
+  const double tl = std::max(t_s - sw.t0_s, 0.0);
+  const double e = std::exp(-tl / kLiftOffTau_s);
+  p_d.p += sw.v0 * tl * e;
+  v_d += sw.v0 * (1.0 - tl / kLiftOffTau_s) * e;
   // Orientation: from the lift-off one to level, Q = Q0 exp(a w), world rate Q0 w a_d.
   const Vec3 rv = mech::rotvec_log(sw.start.Q.transpose());
   p_d.Q = sw.start.Q * mech::rotvec_exp(a * rv);
@@ -212,6 +221,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         sw.t0_s = t_s;
         sw.t1_s = t_s + remaining;
         sw.start = pk.pose;
+        sw.v0 = pk.v_G;
         if (remaining >= kMinSwing_s) {
           sw.target = Vec3(target_xy.x(), target_xy.y(), landing_z(remaining, ground));
         } else {

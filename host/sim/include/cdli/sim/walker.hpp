@@ -5,14 +5,14 @@
 // MachinePlant::set_foot_wrench. Phase timing comes from the GaitSource (looped).
 //
 //  - Swing: a trajectory in the lab from the lift-off pose to a landing target ahead of the
-//    hip: lift to `clearance_m` above the higher of lift-off and landing ground (first 35 % of
-//    the swing), advance (15-85 %, minimum jerk), land (last 35 %) with zero velocity; the
-//    orientation turns from the lift-off one to level. Landing x = hip_x + v * stance / 2 (so
-//    that a stance carried back at the gait speed v ends as far behind the hip), landing z = the
-//    terrain height at the landing point in the world mapped into the lab. A leg impedance
-//    (stiffness and damping per axis, rotational too) tracks it: the wrench is that impedance's
-//    force on the platform, K (x_d - x) + D (v_d - v), so a transparent platform follows with a
-//    small force.
+//    hip: lift to `clearance_m` above the higher of lift-off and landing ground (first 30 % of
+//    the swing), advance (8-92 %, minimum jerk), land (last 30 %) with zero velocity; the
+//    orientation turns from the lift-off one to level; the platform's lift-off velocity fades
+//    out of the reference (v0 t e^(-t/0.05 s)) so the swing starts without a damping kick. Landing x = hip_x + v *
+//    stance / 2 (so that a stance carried back at the gait speed v ends as far behind the hip), landing z = the terrain
+//    height at the landing point in the world mapped into the lab. A leg impedance (stiffness and damping per axis,
+//    rotational too) tracks it: the wrench is that impedance's force on the platform, K (x_d - x) + D (v_d - v), so a
+//    transparent platform follows with a small force.
 //  - Stance: the gait's h_a_PF, scaled by `wrench_scale`, rotated to G_g by the platform's Q.
 //    The foot moves with the platform horizontally (the washout carries it back). Support rule:
 //    the expected ground is the terrain under the foot; while the platform is less than
@@ -127,6 +127,7 @@ class Walker {
     double t1_s{0.0};
     mech::Pose start;
     mech::Vec3 target{mech::Vec3::Zero()};
+    mech::Vec3 v0{mech::Vec3::Zero()};  // platform velocity at lift-off
     double apex_z{0.0};
   };
   struct FootState {
