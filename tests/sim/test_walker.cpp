@@ -255,6 +255,49 @@ TEST(GaitSource, LoopedFileIsContinuousOver60s) {
   }
 }
 
+TEST(GaitSource, FileOptionsAndErrorsAreClear) {
+  std::string err;
+  GaitFileOptions o;
+  o.path = "/nonexistent/walk.mot";
+  EXPECT_FALSE(GaitSource::from_file(o, err));
+  EXPECT_NE(err.find("cannot open"), std::string::npos) << err;
+  // The file cut at 1.0 s: the left foot has no complete stance in it.
+  std::ifstream f(CDLI_GAIT_FILE);
+  std::string line, cut;
+  int rows = 0;
+  bool data = false;
+  while (std::getline(f, line)) {
+    if (data && std::stod(line.substr(0, line.find('\t'))) > 1.0) break;
+    if (data) ++rows;
+    if (line.rfind("time", 0) == 0) data = true;
+    cut += line + "\n";
+  }
+  cut.replace(cut.find("nRows=1501"), 10, "nRows=" + std::to_string(rows));
+  const std::string path = ::testing::TempDir() + "cut.mot";
+  std::ofstream(path) << cut;
+  o.path = path;
+  EXPECT_FALSE(GaitSource::from_file(o, err));
+  EXPECT_NE(err.find("left foot has no complete stance"), std::string::npos) << err;
+  // A column map that swaps the feet: the loop's stances swap with them.
+  const std::string map = ::testing::TempDir() + "swap.map";
+  std::ofstream(map) << "left.force = ground_force_vx ground_force_vy ground_force_vz\n"
+                        "left.cop = ground_force_px ground_force_py ground_force_pz\n"
+                        "left.torque = ground_torque_x ground_torque_y ground_torque_z\n"
+                        "right.force = 1_ground_force_vx 1_ground_force_vy 1_ground_force_vz\n"
+                        "right.cop = 1_ground_force_px 1_ground_force_py 1_ground_force_pz\n"
+                        "right.torque = 1_ground_torque_x 1_ground_torque_y 1_ground_torque_z\n";
+  o.path = CDLI_GAIT_FILE;
+  o.column_map_path = map;
+  const auto swapped = GaitSource::from_file(o, err);
+  ASSERT_TRUE(swapped) << err;
+  const GaitSource g = file_source();
+  EXPECT_EQ(swapped->stance_s(0), g.stance_s(1));
+  EXPECT_EQ(swapped->stance_s(1), g.stance_s(0));
+  o.column_map_path = "/nonexistent.map";
+  EXPECT_FALSE(GaitSource::from_file(o, err));
+  EXPECT_NE(err.find("/nonexistent.map: cannot open"), std::string::npos) << err;
+}
+
 TEST(ParametricGait, VerticalImpulsePerStrideIsBodyWeightTimesStrideTime) {
   for (const double v : {0.8, 1.2, 1.5}) {
     for (const double cad : {90.0, 110.0, 125.0}) {
