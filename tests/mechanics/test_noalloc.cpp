@@ -10,59 +10,15 @@
 
 #include <dlfcn.h>
 
+#include "alloc_counter.hpp"
 #include "cdli/mechanics/compensation.hpp"
 #include "cdli/mechanics/interference.hpp"
 #include "cdli/mechanics/kinematics.hpp"
 #include "cdli/mechanics/otd.hpp"
 #include "oracles.hpp"
 
-namespace {
-std::atomic<long> g_allocs{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-// Replaced global allocation functions: count while counting is on. GCC cannot see that these
-// operator delete functions pair with the operator new above.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
-  void* p = std::malloc(n == 0 ? 1 : n);
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
-  return std::malloc(n == 0 ? 1 : n);
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept {
-  return operator new(n, t);
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#pragma GCC diagnostic pop
-
-#if !defined(__SANITIZE_ADDRESS__)
-// malloc itself (Eigen's aligned allocator and C code call it directly); forwarded to glibc's.
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* malloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
-  return __libc_malloc(n);
-}
-#endif
+using cdli::testing::g_allocs;
+using cdli::testing::g_counting;
 
 using namespace cdli::mech;
 
