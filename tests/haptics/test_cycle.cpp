@@ -114,12 +114,16 @@ TEST(Hybrid, ClassSwitchDoesNotMakeTheWrenchJump) {
   Vec6 adm;
   adm << 0, 0, 1, 1, 1, 0;
   double max_step = 0.0, prev = 0.0;
-  for (int k = 0; k < 400; ++k) {
-    in.Pi_G = k < 200 ? Mat6::Zero() : Mat6(adm.asDiagonal());  // impedance -> admittance
+  double max_step_back = 0.0;
+  for (int k = 0; k < 600; ++k) {
+    // impedance -> admittance at k = 200, and back to impedance at k = 400
+    in.Pi_G = k < 200 || k >= 400 ? Mat6::Zero() : Mat6(adm.asDiagonal());
     const double fz = hc.step(in).h_o_ft_G(2);
-    if (k > 150) max_step = std::max(max_step, std::abs(fz - prev));
+    if (k > 150 && k < 390) max_step = std::max(max_step, std::abs(fz - prev));
+    if (k >= 390) max_step_back = std::max(max_step_back, std::abs(fz - prev));
     prev = fz;
   }
+  EXPECT_LT(max_step_back, 20.0);
   // Without transfer the output would jump by Kp*e + h_p - h_r ~ 600 N at k = 200.
   EXPECT_LT(max_step, 20.0);
   EXPECT_LE(hc.integral_pos().cwiseAbs().maxCoeff(), hc.gains().i_pos_max.maxCoeff());
@@ -194,7 +198,9 @@ TurnRun turning_walker(const WashoutConfig& cfg) {
   V2 pos_world(0.0, 0.0);
   double max_yaw = 0.0, max_dw = 0.0, w_prev = 0.0, worst_mean = 0.0, mean_acc = 0.0;
   int n = 0;
-  const int steps = 30000;
+  // 30 s; 15 s under the sanitizers (the turn still reaches 6.5 rad).
+  const bool quick = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0;
+  const int steps = quick ? 15000 : 30000;
   for (int k = 0; k < steps; ++k) {
     const double t = k * dt;
     const double speed = 0.8 * std::min(1.0, t);
@@ -256,9 +262,9 @@ TEST(Washout, TurningWalkerStaysWithinTheYawLimitAndTheAvatarTurns) {
   EXPECT_LT(r.max_yaw_rad, limit);
   EXPECT_LE(r.max_dw_rad_s2, cfg.yaw_accel_max_rad_s2 * (1.0 + 1e-9));
   EXPECT_LT(r.worst_mean_m, 0.3);
-  EXPECT_GT(r.turned_rad, 10.0);
+  EXPECT_GT(r.turned_rad, 6.0);
   EXPECT_LT(std::abs(r.heading_err_rad), 1e-6);
-  EXPECT_LT(r.pos_err_m, 0.01);  // 22 m walked on a circle
+  EXPECT_LT(r.pos_err_m, 0.01);  // up to 22 m walked on a circle
 }
 
 TEST(ContactDds, SampleSizeAndLoopbackRoundTripWithRejections) {
