@@ -60,6 +60,7 @@ void PlatformController::reset(const Pose& pose) {
   hold_ = false;
   last_h_o_.setZero();
   last_h_a_PF_.setZero();
+  filt_init_ = false;
   counters_.dkp_fail_run = 0;
   counters_.otd_infeasible_run = 0;
   out_ = PlatformOutputs{};
@@ -282,7 +283,19 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   limits(twist, h_o);
   last_h_o_ = h_o;
   const Wrench h_w = mech::weight_wrench_cm(pm_);
-  Wrench h_i = mech::inertia_wrench_cm(pm_, Q, a_cm, omega, omega_dot);
+  if (cfg_.imu_accel_filter_hz > 0.0) {
+    const double alpha = 1.0 - std::exp(-2.0 * 3.14159265358979323846 * cfg_.imu_accel_filter_hz * dt);
+    if (!filt_init_) {
+      a_cm_filt_ = a_cm;
+      omega_dot_filt_ = omega_dot;
+      filt_init_ = true;
+    }
+    a_cm_filt_ += alpha * (a_cm - a_cm_filt_);
+    omega_dot_filt_ += alpha * (omega_dot - omega_dot_filt_);
+    a_cm = a_cm_filt_;
+    omega_dot = omega_dot_filt_;
+  }
+  Wrench h_i = cfg_.inertia_compensation_scale * mech::inertia_wrench_cm(pm_, Q, a_cm, omega, omega_dot);
   if (!h_i.allFinite()) h_i.setZero();
   const Wrench h_c = h_o + mech::compensation_cm(h_w, h_i);
 

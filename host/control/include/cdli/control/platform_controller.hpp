@@ -109,6 +109,12 @@ struct PlatformControllerConfig {
   // True: accelerations from the IMU, and none (flagged) when it is invalid. False: from the
   // second differences of the DKP poses (exact on smooth motion, noisy on measured lengths).
   bool imu_acceleration{true};
+  // Share of the inertia compensation (1) applied, 0..1 (1: the seed's full compensation). The
+  // SIL reports the full one unstable behind the reels' lag (docs/control.md): a platform with
+  // no mass left under the null-force loop; a smaller share leaves that much of its mass.
+  double inertia_compensation_scale{1.0};
+  // First-order low-pass of the IMU's centre-of-mass acceleration (Hz, 0: none).
+  double imu_accel_filter_hz{0.0};
   // The reels measure unstretched cable (encoder); the DKP needs the geometric length,
   // rho = l (1 + T / EA) (k = EA / l). False: rho = l.
   bool elastic_correction{true};
@@ -210,6 +216,9 @@ class PlatformController {
   Pose hold_pose_{};
   Wrench hold_from_{Wrench::Zero()};
   Wrench last_h_o_{Wrench::Zero()};
+  Vec3 a_cm_filt_{Vec3::Zero()};
+  Vec3 omega_dot_filt_{Vec3::Zero()};
+  bool filt_init_{false};
   PlatformOutputs out_{};
   PlatformCounters counters_{};
 };
