@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# `make demo`: the main job as far as it exists. Today: the protocol and its bus load, then a
+# `make demo`: the main job as far as it exists. Today: a 60 s walk in the lockstep SIL and its
+# report, then the protocol and its bus load, then a
 # live round trip of real protocol frames over the UDP CAN bus (loopback multicast, TTL 0):
 # a capture is encoded by the codec, sent by one process, received and decoded by another.
 set -euo pipefail
@@ -9,6 +10,17 @@ tool="$dir/host/cdli-can"
 out="$dir/demo"
 mkdir -p "$out"
 bus=udp:239.255.0.1:47000
+
+# The whole machine in lockstep (docs/sil.md): the plant, 16 firmware reels on the in-memory
+# buses, the host controller, the VEM over the demo scene and the walker with the real gait.
+gait="$(cd "$(dirname "$0")/.." && pwd)/../shared/data/gait/opensim_subject01_walk_grf.mot"
+scene="$(cd "$(dirname "$0")/.." && pwd)/host/config/scenes/demo.yaml"
+if [ -x "$dir/host/sil/cdli-sil" ] && [ -f "$gait" ]; then
+  echo "== the lockstep SIL: a 60 s walk with the real gait over the demo scene (floor, slope, 3 stairs)"
+  "$dir/host/sil/cdli-sil" --scene "$scene" --gait "$gait" --duration-s 60 --out "$out/sil-walk"
+  echo "demo: the walk report is $out/sil-walk/index.html (summary.json beside it)"
+  echo
+fi
 
 echo "== the CAN FD message set (common/include/cdli/protocol/messages.def.hpp)"
 "$tool" table

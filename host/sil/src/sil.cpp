@@ -93,6 +93,13 @@ const char* state_name(protocol::ReelState s) {
 
 }  // namespace
 
+namespace {
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+}  // namespace
+
 struct Sil::Impl {
   static constexpr double kFixtureTension_N = 100.0;
   SilConfig cfg;
@@ -463,6 +470,7 @@ struct Sil::Impl {
     if (host_us.size() < host_us.capacity()) {
       host_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     }
+    sum.time_host_s += seconds(t0, t1);
   }
 
   void record() {
@@ -772,16 +780,22 @@ struct Sil::Impl {
       }
     } else {
       if (t_active_s >= 0.0) fixture_release = std::max(0.0, 1.0 - (now_s() - t_active_s) / kFixtureRamp_s);
+      const auto a = Clock::now();
       vem_step();
+      const auto b = Clock::now();
       walker_step();
+      sum.time_vem_s += seconds(a, b);
+      sum.time_walker_s += seconds(b, Clock::now());
     }
     for (int s = 0; s < substeps; ++s) {
       clock.t_us += step_us;
       if ((clock.t_us % cfg.fw_period_us) == 0U) {
+        const auto a = Clock::now();
         for (auto& n : reels) {
           n->ctl->poll();
           n->io.apply();
         }
+        sum.time_firmware_s += seconds(a, Clock::now());
       }
       for (auto& p : host_ports) p->pump();
       for (auto& n : reels) n->port->pump();
@@ -794,9 +808,12 @@ struct Sil::Impl {
         applied[ku] = w;
         plant->set_foot_wrench(k, w + fixture[ku]);
       }
+      const auto a = Clock::now();
       plant->step();
+      sum.time_plant_s += seconds(a, Clock::now());
     }
     ++cycles;
+    const auto ts = Clock::now();
     // The sensor nodes sample at 1 kHz: F/T on each platform's first bus, the IMU on its second.
     for (int k = 0; k < 2; ++k) {
       // The fixture holds the plate, not the foot: the F/T sensor does not feel it.
@@ -811,6 +828,7 @@ struct Sil::Impl {
           {im.specific_force_mps2(0), im.specific_force_mps2(1), im.specific_force_mps2(2)},
           {im.rate_radps(0), im.rate_radps(1), im.rate_radps(2)});
     }
+    sum.time_sensors_s += seconds(ts, Clock::now());
     if (cfg.host == HostKind::kStatic) {
       host_cycle();
     } else {
@@ -820,6 +838,7 @@ struct Sil::Impl {
       if (host_us.size() < host_us.capacity()) {
         host_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
       }
+      sum.time_host_s += seconds(t0, t1);
       record_loop();
     }
     record();

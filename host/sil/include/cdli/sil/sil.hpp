@@ -164,6 +164,15 @@ struct SilSummary {
   std::uint64_t frames_rejected_host{0U};
   std::uint64_t frames_rejected_fw{0U};
   std::vector<FaultOutcome> faults;
+  // Wall time per component over the run (not deterministic): the plant's steps, the 16
+  // firmware polls (their codec work included), the host cycle (ReelLinks' codecs included),
+  // the VEM's queries, the walker, the sensor nodes' encoding.
+  double time_plant_s{0.0};
+  double time_firmware_s{0.0};
+  double time_host_s{0.0};
+  double time_vem_s{0.0};
+  double time_walker_s{0.0};
+  double time_sensors_s{0.0};
   std::uint64_t tension_hash{0U};  // FNV-1a of every cable's true tension bits, every 1 ms
   int reels_active{0};             // at the end
 };
