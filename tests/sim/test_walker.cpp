@@ -605,7 +605,7 @@ TEST(Walker, LoopedWalkHasContinuousPhasesOver60s) {
   const GaitSource g = file_source();
   WalkerConfig cfg;
   PerfectRig rig(g, cfg, flat);
-  const double dur = quick() ? 20.0 : 60.0;
+  const double dur = quick() ? 10.0 : 60.0;
   const int n = static_cast<int>(std::lround(dur / rig.dt));
   std::array<int, 2> strikes{0, 0};
   std::array<bool, 2> prev{true, true};
@@ -734,10 +734,11 @@ TEST(Walker, DeterministicAndAllocationFree) {
   auto run = [&](bool count) {
     PerfectRig rig(g, cfg, flat);
     std::vector<double> trace;
-    trace.reserve(4 * 6 * 5000);
+    const int n = quick() ? 1500 : 5000;
+    trace.reserve(static_cast<std::size_t>(12 * n));
     WalkerOutput o;
     if (count) g_counting = true;
-    for (int i = 0; i < 5000; ++i) {
+    for (int i = 0; i < n; ++i) {
       o = rig.step();
       for (std::size_t k = 0; k < 2; ++k) {
         for (int j = 0; j < 6; ++j) trace.push_back(o.foot[k].wrench_G(j));
