@@ -1,8 +1,8 @@
 # cdli machine geometry. Read once at start by cdli_mechanics (host/mechanics/geometry.hpp).
 # SI units; a field's unit is in its name (_m, _deg, _N, _kg, _kgm2, _Nm, _m_s2, _rad_s2, _s), and
 # a value may also carry an explicit unit, e.g. "30 N" or "150 mm", which is checked.
-# Hardware values: ../shared/REFERENCE-MACHINE.md. Anchor design and its proof: docs/mechanics.md
-# (cdli-workspace).
+# Hardware values: ../shared/REFERENCE-MACHINE.md. Anchor design (cdli-design, CMA-ES) and its proof:
+# docs/mechanics.md (cdli-workspace). The right platform is the left one mirrored in y.
 frame:
   size_m: [6.0, 3.5, 3.0]     # x (walking), y, z; origin at the floor centre, z up
 tension:
@@ -47,7 +47,7 @@ platforms:
     ft_rpy_deg: [0, 0, 0]
     imu_PF_m: [0.03, 0, -0.035]          # near the centre of mass (seed 2.3)
     imu_rpy_deg: [0, 0, 0]
-    body_PF_m: {lo: [-0.15, -0.06, -0.07], hi: [0.15, 0.06, 0]}   # plate + sensor + binding
+    body_PF_m: {lo: [-0.4, -0.06, -0.074], hi: [0.4, 0.06, 0]}   # plate + sensor + binding on a 0.8 m outrigger (design choice, docs/mechanics.md)
     foot_PF_m: {lo: [-0.13, -0.05, 0], hi: [0.13, 0.05, 0.08]}     # 0.26 x 0.10 x 0.08 m above the F/T origin
     workspace:
       x_m: [-1.0, 1.0]
@@ -56,14 +56,14 @@ platforms:
       tilt_deg: 15
     home: {p_m: [0.5, 0.15, 0.6], rpy_deg: [0, 0, 0]}   # the homing fixture
     cables:   # anchor: pulley exit point on the frame, G_g; attach: on the platform, G_PF
-      - {anchor_m: [3, 1.75, 3], attach_PF_m: [0.15, 0.06, 0]}  # upper front outer
-      - {anchor_m: [-3, 1.75, 3], attach_PF_m: [-0.15, 0.06, 0]}  # upper back outer
-      - {anchor_m: [3, -1.7, 3], attach_PF_m: [0.15, -0.06, 0]}  # upper front inner
-      - {anchor_m: [-3, -1.7, 3], attach_PF_m: [-0.15, -0.06, 0]}  # upper back inner
-      - {anchor_m: [3, 1.75, 0], attach_PF_m: [0.15, 0.06, -0.07]}  # lower front outer
-      - {anchor_m: [-3, 1.75, 0], attach_PF_m: [-0.15, 0.06, -0.07]}  # lower back outer
-      - {anchor_m: [3, -1.7, 0], attach_PF_m: [0.15, -0.06, -0.07]}  # lower front inner
-      - {anchor_m: [-3, -1.7, 0], attach_PF_m: [-0.15, -0.06, -0.07]}  # lower back inner
+      - {anchor_m: [0.225, 1.15, 3], attach_PF_m: [0.4, 0.06, -0.072]}  # ceiling, outer side, over the plate end (x-mirror of the next)
+      - {anchor_m: [-0.225, 1.15, 3], attach_PF_m: [-0.4, 0.06, -0.072]}  # its mirror in x
+      - {anchor_m: [-1.077, -0.515, 0], attach_PF_m: [-0.166, -0.056, -0.074]}  # floor, inner side: pulls down and across, under the other foot
+      - {anchor_m: [1.077, -0.515, 0], attach_PF_m: [0.166, -0.056, -0.074]}  # its mirror in x
+      - {anchor_m: [1.875, 1.692, 0], attach_PF_m: [0.4, -0.058, -0.002]}  # floor, outer side, far fore/aft: down and out
+      - {anchor_m: [-1.875, 1.692, 0], attach_PF_m: [-0.4, -0.058, -0.002]}  # its mirror in x
+      - {anchor_m: [-1.502, -1.75, 2.664], attach_PF_m: [-0.375, -0.06, -0.071]}  # inner wall, high: up and across, over the other foot
+      - {anchor_m: [1.502, -1.75, 2.664], attach_PF_m: [0.375, -0.06, -0.071]}  # its mirror in x
   - name: right
     side: right
     mass_kg: 3.0                         # plate, F/T sensor, foot binding
@@ -73,7 +73,7 @@ platforms:
     ft_rpy_deg: [0, 0, 0]
     imu_PF_m: [0.03, 0, -0.035]          # near the centre of mass (seed 2.3)
     imu_rpy_deg: [0, 0, 0]
-    body_PF_m: {lo: [-0.15, -0.06, -0.07], hi: [0.15, 0.06, 0]}   # plate + sensor + binding
+    body_PF_m: {lo: [-0.4, -0.06, -0.074], hi: [0.4, 0.06, 0]}   # plate + sensor + binding on a 0.8 m outrigger (design choice, docs/mechanics.md)
     foot_PF_m: {lo: [-0.13, -0.05, 0], hi: [0.13, 0.05, 0.08]}     # 0.26 x 0.10 x 0.08 m above the F/T origin
     workspace:
       x_m: [-1.0, 1.0]
@@ -82,12 +82,12 @@ platforms:
       tilt_deg: 15
     home: {p_m: [-0.5, -0.15, 0.6], rpy_deg: [0, 0, 0]}   # the homing fixture
     cables:   # anchor: pulley exit point on the frame, G_g; attach: on the platform, G_PF
-      - {anchor_m: [3, -1.75, 3], attach_PF_m: [0.15, -0.06, 0]}  # upper front outer
-      - {anchor_m: [-3, -1.75, 3], attach_PF_m: [-0.15, -0.06, 0]}  # upper back outer
-      - {anchor_m: [3, 1.7, 3], attach_PF_m: [0.15, 0.06, 0]}  # upper front inner
-      - {anchor_m: [-3, 1.7, 3], attach_PF_m: [-0.15, 0.06, 0]}  # upper back inner
-      - {anchor_m: [3, -1.75, 0], attach_PF_m: [0.15, -0.06, -0.07]}  # lower front outer
-      - {anchor_m: [-3, -1.75, 0], attach_PF_m: [-0.15, -0.06, -0.07]}  # lower back outer
-      - {anchor_m: [3, 1.7, 0], attach_PF_m: [0.15, 0.06, -0.07]}  # lower front inner
-      - {anchor_m: [-3, 1.7, 0], attach_PF_m: [-0.15, 0.06, -0.07]}  # lower back inner
+      - {anchor_m: [0.225, -1.15, 3], attach_PF_m: [0.4, -0.06, -0.072]}  # ceiling, outer side, over the plate end (x-mirror of the next)
+      - {anchor_m: [-0.225, -1.15, 3], attach_PF_m: [-0.4, -0.06, -0.072]}  # its mirror in x
+      - {anchor_m: [-1.077, 0.515, 0], attach_PF_m: [-0.166, 0.056, -0.074]}  # floor, inner side: pulls down and across, under the other foot
+      - {anchor_m: [1.077, 0.515, 0], attach_PF_m: [0.166, 0.056, -0.074]}  # its mirror in x
+      - {anchor_m: [1.875, -1.692, 0], attach_PF_m: [0.4, 0.058, -0.002]}  # floor, outer side, far fore/aft: down and out
+      - {anchor_m: [-1.875, -1.692, 0], attach_PF_m: [-0.4, 0.058, -0.002]}  # its mirror in x
+      - {anchor_m: [-1.502, 1.75, 2.664], attach_PF_m: [-0.375, 0.06, -0.071]}  # inner wall, high: up and across, over the other foot
+      - {anchor_m: [1.502, 1.75, 2.664], attach_PF_m: [0.375, 0.06, -0.071]}  # its mirror in x
 

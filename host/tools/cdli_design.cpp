@@ -93,18 +93,18 @@ Design decode(const Eigen::VectorXd& x, const Machine& m, const Options& o) {
   const Vec3 fhi(half.x(), half.y(), m.frame_size_m.z());
   const Vec3 centre(0.0, 0.0, m.frame_size_m.z() / 2);
   d.body = Aabb{kPlateLo, kPlateHi};
-  for (int k = 0; k < kTypes; ++k) {
+  for (Eigen::Index k = 0; k < kTypes; ++k) {
     Vec3 dir = x.segment<3>(6 * k);
     if (dir.norm() < 1e-6) {
       dir = Vec3::UnitZ();
       d.bound_penalty += 1.0;
     }
     const Vec3 a = ray_exit(centre, dir, flo, fhi);
-    Vec3 u = x.segment<3>(6 * k + 3);
+    const Vec3 u = x.segment<3>(6 * k + 3);
     const Vec3 uc = u.cwiseMax(Vec3::Zero()).cwiseMin(Vec3::Ones());
     d.bound_penalty += (u - uc).squaredNorm();
     const Vec3 b = o.attach_lo + uc.cwiseProduct(o.attach_hi - o.attach_lo);
-    const auto i0 = static_cast<std::size_t>(2 * k);
+    const auto i0 = 2 * static_cast<std::size_t>(k);
     d.anchor[i0] = a;
     d.attach[i0] = b;
     d.anchor[i0 + 1] = Vec3(-a.x(), a.y(), a.z());
@@ -296,8 +296,8 @@ Score evaluate(const Machine& base, const Design& d, const Sample& s, const Opti
 Eigen::VectorXd encode(const Machine& m, const Options& o) {
   Eigen::VectorXd x(kDim);
   const Vec3 centre(0.0, 0.0, m.frame_size_m.z() / 2);
-  for (int k = 0; k < kTypes; ++k) {
-    const auto i = static_cast<std::size_t>(2 * k);
+  for (Eigen::Index k = 0; k < kTypes; ++k) {
+    const auto i = 2 * static_cast<std::size_t>(k);
     x.segment<3>(6 * k) = (m.platform[0].anchor[i] - centre).normalized();
     x.segment<3>(6 * k + 3) =
         ((m.platform[0].attach_PF[i] - o.attach_lo).cwiseQuotient(o.attach_hi - o.attach_lo)).cwiseMax(0).cwiseMin(1);
@@ -539,6 +539,7 @@ int main(int argc, char** argv) {
         for (std::size_t i = next++; i < xs.size(); i = next++) sc[i] = evaluate(search, decode(xs[i], base, o), s, o);
       };
       std::vector<std::thread> pool;
+      pool.reserve(static_cast<std::size_t>(o.threads));
       for (int t = 0; t < o.threads; ++t) pool.emplace_back(work);
       for (auto& t : pool) t.join();
       std::vector<double> f(xs.size());

@@ -34,13 +34,26 @@ add_test(NAME mech.cdli_otd_tool COMMAND sh -c
 set_tests_properties(mech.cdli_otd_tool PROPERTIES
   PASS_REGULAR_EXPRESSION "\"status\":\"ok\",\"tau\":\\[30\\.0[0-9]*,30\\.0,30\\.0,30\\.0,30\\.0,30\\.0[0-9]*,30\\.0,50\\.0")
 
-# The full-grid proof of the shipped anchors (5 cm / 5 deg, both platforms; ~50 s in release,
-# too slow under ASan, so release only). The shipped anchors do not meet the design wrench set
-# (docs/mechanics.md): this runs as a regression guard, failing if any margin drops below the
-# recorded worst case or any own-platform interference appears. Left-right pairs are reported by
-# the tool but not guarded here (most sampled pairs interfere today).
+# The proof of what docs/mechanics.md claims for the shipped anchors: the 67 kg walker's loads
+# (push 1.2 BW, shear 0.3 BW, CoP along the foot, free moment, the platform's inertia) over the
+# workspace centre region (x +-0.5, y +-0.15, z 0.5-1.0 m, +-10 deg), on the 5 cm / 5 deg grid
+# with its corners, both platforms: every pose wrench-feasible and free of own interference
+# (cable-cable, cable-platform, cable-leg); the tool exits 1 on any bad sample. Left-right pairs
+# are not claimed (docs: NOT MET) and not sampled here. Release: the full grid (~10 s); ASan: a
+# coarse grid of the same claim, so the tool itself runs under the sanitizers.
+set(CDLI_WS_CLAIM --walker-kg 67 --vertical-bw 1.2 --ws-shrink 0.5 --tilt-deg 10 --pairs 0 --adjacent 0)
 if(NOT CDLI_SANITIZE)
-  add_test(NAME mech.workspace_full_grid_regression
-    COMMAND $<TARGET_FILE:cdli-workspace> --regression-min-margin -6412 --pairs 0 --adjacent 0)
-  set_tests_properties(mech.workspace_full_grid_regression PROPERTIES TIMEOUT 300)
+  add_test(NAME mech.workspace_claim_full_grid COMMAND $<TARGET_FILE:cdli-workspace> ${CDLI_WS_CLAIM})
+  set_tests_properties(mech.workspace_claim_full_grid PROPERTIES TIMEOUT 300 FAIL_REGULAR_EXPRESSION "result: FAIL")
+else()
+  add_test(NAME mech.workspace_claim_coarse
+    COMMAND $<TARGET_FILE:cdli-workspace> ${CDLI_WS_CLAIM} --step-m 0.25 --step-deg 10 --threads 2)
+  set_tests_properties(mech.workspace_claim_coarse PROPERTIES TIMEOUT 300 FAIL_REGULAR_EXPRESSION "result: FAIL")
 endif()
+# The full design set (100 kg, 1.3 BW) over the whole workspace at +-15 deg is NOT met by the
+# shipped anchors (docs/mechanics.md): on a coarse grid the tool must report infeasible poses and
+# exit 1. This fails if the tool stops detecting them, or once a design meets the spec (then make
+# that the claim above).
+add_test(NAME mech.workspace_full_design_set_not_met
+  COMMAND $<TARGET_FILE:cdli-workspace> --step-m 0.5 --step-deg 15 --pairs 0 --adjacent 0 --threads 2)
+set_tests_properties(mech.workspace_full_design_set_not_met PROPERTIES WILL_FAIL TRUE TIMEOUT 300)

@@ -132,6 +132,10 @@ TEST(Workspace, FlaggedMarginEqualsWorstOtdMarginWithFlaggedCablesAtTauMin) {
     if (brute >= 0.0) ++feasible;
   }
   std::printf("flagged margin vs OTD at all vertices: %ld cases, %d feasible\n", cases, feasible);
+  if (cases >= 20) {
+    EXPECT_GT(feasible, 0);  // both verdicts are exercised
+    EXPECT_LT(feasible, cases);
+  }
 }
 
 TEST(Workspace, FlaggedMarginWithFewerThanSixFreeCablesIsSingular) {
