@@ -66,7 +66,7 @@ std::string Bridge::open(const BridgeOptions& opt) {
   std::string err = mech::load_machine_file(opt.config_path, machine_);
   if (!err.empty()) return err;
   const std::uint16_t epoch =
-      opt.epoch != 0U ? opt.epoch : static_cast<std::uint16_t>((rt::mono_ns() / 1000) & 0xFFFF) | 1U;
+      opt.epoch != 0U ? opt.epoch : static_cast<std::uint16_t>(((rt::mono_ns() / 1000) & 0xFFFF) | 1);
   for (std::size_t b = 0; b < 4; ++b) {
     ports_[b] = can::open_port(opt.buses[b]);
     if (!ports_[b].port) return "bus " + std::to_string(b) + " (" + opt.buses[b] + "): " + ports_[b].error;
@@ -173,8 +173,8 @@ void Bridge::rt_loop() {
       last_hazards[p] = out.platform[p].hazards;
       if (appeared != 0U) {
         HazardEvent e{wake, static_cast<std::uint8_t>(p), appeared, static_cast<std::uint8_t>(out.state), {}};
-        const char* why = (appeared & control::kHazSequence) != 0U ? ctl_->sequencer(static_cast<int>(p)).failure()
-                                                                     : ctl_->reason();
+        const char* why =
+            (appeared & control::kHazSequence) != 0U ? ctl_->sequencer(static_cast<int>(p)).failure() : ctl_->reason();
         for (std::size_t c = 0; c + 1U < e.text.size() && why != nullptr && why[c] != '\0'; ++c) e.text[c] = why[c];
         (void)hazards_.push(e);
         (void)hazard_events_dds_.push(e);
