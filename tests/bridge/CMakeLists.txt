@@ -1,4 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
+# 17 real-time processes on 2 cores: under ASan the reels' 1 kHz loops cannot keep time (their
+# emulated IWDG resets them), so the live test is a release-build test; the bridge's code under
+# the sanitizers is left to the lockstep SIL (which runs the same controller in one process).
+if(CDLI_SANITIZE)
+  return()
+endif()
 add_executable(test_bridge_live test_bridge_live.cpp)
 target_link_libraries(test_bridge_live PRIVATE cdli_bridge GTest::gtest_main)
 target_compile_definitions(test_bridge_live PRIVATE CDLI_REEL_BIN="$<TARGET_FILE:cdli-reel>"
