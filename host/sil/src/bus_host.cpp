@@ -120,7 +120,8 @@ void BusHost::send(const std::array<float, kReelsPerBus>& tension_N, bool stop) 
     sp.cycle = static_cast<std::uint16_t>(cycle_ & 0xFFFFU);
     sp.tension_N.fill(0.0F);
     for (int i = 0; i < kReelsPerBus; ++i) {
-      sp.tension_N[static_cast<std::size_t>(first_node_ + i)] = tension_N[static_cast<std::size_t>(i)];
+      const int slot = first_node_ + i;
+      sp.tension_N[static_cast<std::size_t>(slot)] = tension_N[static_cast<std::size_t>(i)];
     }
     sp.seq = sp_seq_++;
     send_msg(sp, 0U, epoch_);

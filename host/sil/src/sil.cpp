@@ -94,6 +94,13 @@ const char* state_name(protocol::ReelState s) {
 }  // namespace
 
 namespace {
+// Index casts of an int computed first (so no narrower arithmetic is widened).
+std::size_t uz(int i) {
+  return static_cast<std::size_t>(i);
+}
+Eigen::Index ix(int i) {
+  return static_cast<Eigen::Index>(i);
+}
 using Clock = std::chrono::steady_clock;
 double seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -394,7 +401,7 @@ struct Sil::Impl {
       mech::Lengths T = mech::Lengths::Zero();
       bool ok = true;
       for (int j = 0; j < 8; ++j) {
-        const ReelView& v = hosts[static_cast<std::size_t>(2 * k + j / 4)]->reel(j % 4);
+        const ReelView& v = hosts[uz(2 * k + j / 4)]->reel(j % 4);
         ok = ok && v.seen && v.status.state == static_cast<std::uint8_t>(protocol::ReelState::kActive);
         paid(j) = v.status.length_m;
         T(j) = static_cast<double>(v.status.tension_N);
@@ -462,7 +469,7 @@ struct Sil::Impl {
       std::array<float, kReelsPerBus> sp{};
       for (int i = 0; i < kReelsPerBus; ++i) {
         sp[static_cast<std::size_t>(i)] =
-            static_cast<float>(setpoints[static_cast<std::size_t>(k)](static_cast<Eigen::Index>((b % 2) * 4 + i)));
+            static_cast<float>(setpoints[static_cast<std::size_t>(k)](ix((b % 2) * 4 + i)));
       }
       hosts[static_cast<std::size_t>(b)]->send(sp, stop[static_cast<std::size_t>(k)]);
     }
@@ -524,7 +531,7 @@ struct Sil::Impl {
       for (int k = 0; k < 2; ++k) {
         const auto ku = static_cast<std::size_t>(k);
         for (int a = 0; a < 3; ++a) {
-          const auto i = static_cast<std::size_t>(k * 3 + a);
+          const std::size_t i = uz(k * 3 + a);
           row.p_m[i] = static_cast<float>(plant->state(k).p(a));
           row.p_d_m[i] = walking ? static_cast<float>(wout.foot[ku].desired.p(a)) : row.p_m[i];
           row.force_N[i] = static_cast<float>(applied[ku](a));
@@ -683,8 +690,8 @@ struct Sil::Impl {
         const auto& pm = machine.platform[ku];
         double zmin = 1e300;
         for (int c = 0; c < 4; ++c) {
-          const mech::Vec3 corner((c & 1) ? pm.foot_PF.hi.x() : pm.foot_PF.lo.x(),
-                                  (c & 2) ? pm.foot_PF.hi.y() : pm.foot_PF.lo.y(), pm.foot_PF.lo.z());
+          const mech::Vec3 corner(((c & 1) != 0) ? pm.foot_PF.hi.x() : pm.foot_PF.lo.x(),
+                                  ((c & 2) != 0) ? pm.foot_PF.hi.y() : pm.foot_PF.lo.y(), pm.foot_PF.lo.z());
           zmin = std::min(zmin, (st.p + st.Q * corner).z());
         }
         const double g = ground_lab_z(st.p.x(), st.p.y());
@@ -822,9 +829,9 @@ struct Sil::Impl {
       mech::Wrench w = plant->ft_wrench_sensor(k);
       w.head<3>() -= R_sg * fixture[static_cast<std::size_t>(k)].head<3>();
       w.tail<3>() -= R_sg * fixture[static_cast<std::size_t>(k)].tail<3>();
-      sensors[static_cast<std::size_t>(2 * k)]->send_ft({w(0), w(1), w(2), w(3), w(4), w(5)});
+      sensors[uz(2 * k)]->send_ft({w(0), w(1), w(2), w(3), w(4), w(5)});
       const sim::ImuSample im = plant->imu(k);
-      sensors[static_cast<std::size_t>(2 * k + 1)]->send_imu(
+      sensors[uz(2 * k + 1)]->send_imu(
           {im.specific_force_mps2(0), im.specific_force_mps2(1), im.specific_force_mps2(2)},
           {im.rate_radps(0), im.rate_radps(1), im.rate_radps(2)});
     }
@@ -928,7 +935,7 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
     mech::ikp(pm, pm.home, kin);
     std::array<double, kReelsPerBus> home_m{};
     for (int i = 0; i < kReelsPerBus; ++i) {
-      home_m[static_cast<std::size_t>(i)] = kin.rho_m(static_cast<Eigen::Index>((b % 2) * 4 + i));
+      home_m[static_cast<std::size_t>(i)] = kin.rho_m(ix((b % 2) * 4 + i));
     }
     if (cfg.host == HostKind::kStatic) {
       im->hosts[static_cast<std::size_t>(b)] = std::make_unique<BusHost>(

@@ -84,9 +84,11 @@ std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli:
   const auto& tr = sil.trace();
   if (tr.empty()) return {};
   std::vector<double> t;
+  t.reserve(tr.size());
   for (const auto& r : tr) t.push_back(r.t_s);
   auto col = [&](auto get) {
     std::vector<double> v;
+    v.reserve(tr.size());
     for (const auto& r : tr) v.push_back(static_cast<double>(get(r)));
     return v;
   };
@@ -106,7 +108,8 @@ std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli:
     Plot p = plot("Wrench tracking: the foot's force on the platform vs the rendered reaction h_r (z)", "t [s]",
                   "force z [N]");
     for (int k = 0; k < 2; ++k) {
-      const auto i = static_cast<std::size_t>(k * 3 + 2);
+      const int ii = k * 3 + 2;
+      const auto i = static_cast<std::size_t>(ii);
       p.series.push_back(
           mk("foot on platform " + std::to_string(k), t, col([i](const auto& r) { return r.force_N[i]; })));
       p.series.push_back(mk("h_r host " + std::to_string(k), t, col([i](const auto& r) { return r.h_r_N[i]; })));
@@ -119,7 +122,8 @@ std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli:
     const char* ax[3] = {"x", "y", "z"};
     for (int k = 0; k < 2; ++k) {
       for (int a = 0; a < 3; ++a) {
-        const auto i = static_cast<std::size_t>(k * 3 + a);
+        const int ii = k * 3 + a;
+        const auto i = static_cast<std::size_t>(ii);
         p.series.push_back(mk(std::string("h_r ") + ax[a] + " foot " + std::to_string(k), t,
                               col([i](const auto& r) { return r.h_r_N[i]; })));
       }
@@ -132,7 +136,8 @@ std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli:
     const char* ax[3] = {"x", "y", "z"};
     for (int k = 0; k < 2; ++k) {
       for (int a = 0; a < 3; ++a) {
-        const auto i = static_cast<std::size_t>(k * 3 + a);
+        const int ii = k * 3 + a;
+        const auto i = static_cast<std::size_t>(ii);
         p.series.push_back(mk(std::string("p") + ax[a] + " platform " + std::to_string(k), t,
                               col([i](const auto& r) { return r.p_m[i]; })));
         p.series.push_back(mk(std::string("desired ") + ax[a] + " " + std::to_string(k), t,
@@ -154,7 +159,7 @@ std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli:
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   SilConfig cfg;
   cfg.trace_every_ms = 5;
   std::string out_dir = "sil-report";
@@ -311,4 +316,14 @@ int main(int argc, char** argv) {
             << (s.wall_time_s > 0.0 ? s.sim_time_s / s.wall_time_s : 0.0) << "), host " << sil->host_state()
             << ", report in " << out_dir << "/index.html\n";
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    // Only the edges throw here (file output, JSON): a clear message, not a crash.
+    std::cerr << "cdli-sil: " << e.what() << "\n";
+    return 1;
+  }
 }
