@@ -15,14 +15,21 @@ using namespace cdli;
 
 namespace {
 
+#if defined(CDLI_SANITIZE)
+// ASan/UBSan run ~20x slower: inject earlier and stop sooner (every bound below still fits).
+constexpr double kInject_s = 0.1;
+constexpr double kRun_s = 0.42;
+#else
 constexpr double kInject_s = 0.2;
 constexpr double kRun_s = 0.6;
+#endif
 
 // Runs one fault; `active` receives, per reel, whether it is ACTIVE at the end.
 sil::FaultOutcome run_fault(const std::string& text, std::array<bool, 16>* active = nullptr) {
   sil::FaultSpec f;
   const std::string perr = sil::parse_fault(text, f);
   EXPECT_EQ(perr, "");
+  f.t_s = kInject_s;  // the cases are written for 0.2 s; the injection time follows the build
   sil::SilConfig cfg;
   cfg.host = sil::HostKind::kStatic;
   cfg.duration_s = kRun_s;

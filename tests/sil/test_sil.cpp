@@ -11,6 +11,11 @@
 using namespace cdli;
 
 namespace {
+#if defined(CDLI_SANITIZE)
+constexpr double kScale = 0.5;  // ASan/UBSan: shorter runs, the same checks
+#else
+constexpr double kScale = 1.0;
+#endif
 std::unique_ptr<sil::Sil> make(const sil::SilConfig& cfg) {
   std::string err;
   auto s = sil::Sil::create(cfg, err);
@@ -22,7 +27,7 @@ std::unique_ptr<sil::Sil> make(const sil::SilConfig& cfg) {
 TEST(Sil, GivenStaticSetpointsWhenStandingThenAllSixteenReelsActiveAndPlatformsHoldHome) {
   sil::SilConfig cfg;
   cfg.host = sil::HostKind::kStatic;
-  cfg.duration_s = 1.0;
+  cfg.duration_s = 1.0 * kScale;
   // The switch from PRETENSION (the firmware holds exactly tau_min, +-1.5 N of sensor noise) to
   // tracking dips ~1 N below tau_min for a millisecond; the standing figures start after it.
   cfg.stats_from_s = 0.05;
@@ -43,7 +48,7 @@ TEST(Sil, GivenStaticSetpointsWhenStandingThenAllSixteenReelsActiveAndPlatformsH
 TEST(Sil, GivenTheSameSeedWhenRunTwiceThenBitIdenticalTensionTraceAndSummary) {
   sil::SilConfig cfg;
   cfg.host = sil::HostKind::kStatic;
-  cfg.duration_s = 0.5;
+  cfg.duration_s = 0.5 * kScale;
   cfg.seed = 42U;
   auto a = make(cfg);
   auto b = make(cfg);
