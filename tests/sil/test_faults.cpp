@@ -15,14 +15,10 @@ using namespace cdli;
 
 namespace {
 
-#if defined(CDLI_SANITIZE)
-// ASan/UBSan run ~20x slower: inject earlier and stop sooner (every bound below still fits).
-constexpr double kInject_s = 0.1;
-constexpr double kRun_s = 0.42;
-#else
+// The same under the sanitizers: an earlier injection (0.1 s) moves the cut of reel 2 to a
+// moment where its command is low and the low-tension check takes 146 ms (measured under ASan).
 constexpr double kInject_s = 0.2;
 constexpr double kRun_s = 0.6;
-#endif
 
 // Runs one fault; `active` receives, per reel, whether it is ACTIVE at the end.
 sil::FaultOutcome run_fault(const std::string& text, std::array<bool, 16>* active = nullptr) {
