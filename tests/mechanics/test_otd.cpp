@@ -85,6 +85,7 @@ TEST(OtdOracle, MatchesBruteForceActiveSetOnRandomFeasibleAndInfeasibleCases) {
   long near_boundary = 0;
   long verdict_mismatch = 0;
   long oracle_worse = 0;
+  long oracle_imprecise = 0;
   double worst_dtau = 0.0;
   for (long c = 0; c < cases; ++c) {
     const OtdProblem p = random_problem(rng, m, static_cast<int>(c % 4));
@@ -121,15 +122,32 @@ TEST(OtdOracle, MatchesBruteForceActiveSetOnRandomFeasibleAndInfeasibleCases) {
         ++oracle_worse;
         continue;
       }
-      ADD_FAILURE() << "case " << c << ": |tau - oracle| = " << d << " N";
+      // Two cables fixed (tau_min = tau_max, interference) leave a single tau with W tau = h: both
+      // solve the same 6x6 system, and the one with the smaller equality residual is the more
+      // exact (on the outrigger geometry the oracle's 1e-10 N residual moves tau by 1.6e-6 N).
+      int fixed = 0;
+      for (int i = 0; i < kCables; ++i) fixed += (p.tau_max(i) - p.tau_min(i)) <= otd_feasibility_tol(p) ? 1 : 0;
+      const double res_ours = (p.W * r.tau - p.h).cwiseAbs().maxCoeff();
+      const double res_oracle = (p.W * o.tau - p.h).cwiseAbs().maxCoeff();
+      if (fixed >= 2 && max_violation(p, r.tau) <= otd_feasibility_tol(p) && res_ours <= res_oracle) {
+        ++oracle_imprecise;
+        continue;
+      }
+      ADD_FAILURE() << "case " << c << ": |tau - oracle| = " << d << " N, margin " << r.margin_N << " N, cost "
+                    << our_cost << " vs oracle " << o.cost << ", violation " << max_violation(p, r.tau) << "\ntau    "
+                    << r.tau.transpose() << "\noracle " << o.tau.transpose() << "\nlo " << p.tau_min.transpose()
+                    << "\nhi " << p.tau_max.transpose() << "\ng " << p.g.transpose() << "\nW tau - h "
+                    << (p.W * r.tau - p.h).transpose() << "\nW oracle - h " << (p.W * o.tau - p.h).transpose();
     }
     worst_dtau = std::max(worst_dtau, d);
   }
   std::printf(
       "[ oracle ] %ld cases: %ld feasible, %ld infeasible, %ld within 1e-6 N of the boundary, "
       "%ld verdict mismatches, worst |tau - oracle| %.3g N, %ld cases where the oracle's best was "
-      "costlier than ours\n",
-      cases, feasible, infeasible, near_boundary, verdict_mismatch, worst_dtau, oracle_worse);
+      "costlier than ours, %ld fully determined cases where ours had the smaller residual\n",
+      cases, feasible, infeasible, near_boundary, verdict_mismatch, worst_dtau, oracle_worse, oracle_imprecise);
+  // Such cases must stay rare: a systematic gap would be a solver error, not rounding.
+  EXPECT_LE(oracle_imprecise, cases / 10000 + 1);
   EXPECT_LE(oracle_worse, cases / 10000 + 1);
   EXPECT_EQ(verdict_mismatch, 0);
   EXPECT_GT(feasible, cases / 5);
