@@ -49,7 +49,7 @@ std::uint32_t LinuxBoard::Clock::now_us() {
 }
 
 void LinuxBoard::Watchdog::kick() {
-  last_kick_ns.store(mono_ns(), std::memory_order_relaxed);
+  last_kick_ns.store(mono_ns(), std::memory_order_release);
 }
 
 bool LinuxBoard::FileStorage::read(std::size_t off, std::uint8_t* d, std::size_t n) {
@@ -147,7 +147,11 @@ void LinuxBoard::watchdog_loop() {
   while (!stop_.load()) {
     timespec ts{0, 10L * 1000L * 1000L};
     (void)nanosleep(&ts, nullptr);
-    const std::uint64_t age_ns = mono_ns() - wd_.last_kick_ns.load(std::memory_order_relaxed);
+    // The kick first, then the clock: the other way round a kick landing between the two reads
+    // made the age wrap to ~2^64 ns and "reset" a healthy reel (seen under ASan in CI).
+    const std::uint64_t kicked_ns = wd_.last_kick_ns.load(std::memory_order_acquire);
+    const std::uint64_t now_ns = mono_ns();
+    const std::uint64_t age_ns = (now_ns > kicked_ns) ? (now_ns - kicked_ns) : 0U;
     if (age_ns > static_cast<std::uint64_t>(watchdog_ms_) * 1000000ULL) {
       // What the IWDG does: a reset. The process restarts itself and reports the cause.
       write_cause(reset_path_, "watchdog");
