@@ -9,7 +9,7 @@ endif()
 # The walker and its gait sources (tests/sim/test_walker.cpp).
 if(TARGET cdli_sim)
   add_executable(test_walker test_walker.cpp)
-  target_link_libraries(test_walker PRIVATE cdli_sim GTest::gtest_main)
+  target_link_libraries(test_walker PRIVATE cdli_sim GTest::gtest_main cdli_test_alloc)
   target_compile_definitions(test_walker PRIVATE
     CDLI_GAIT_FILE="${CMAKE_SOURCE_DIR}/../shared/data/gait/opensim_subject01_walk_grf.mot")
   cdli_host(test_walker)

@@ -17,39 +17,13 @@
 #include <string>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/sim/gait_source.hpp"
 #include "cdli/sim/walker.hpp"
 
-namespace {
-std::atomic<long> g_allocs{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) ++g_allocs;
-  void* p = std::malloc(n == 0 ? 1 : n);
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#pragma GCC diagnostic pop
+using cdli::testing::g_allocs;
+using cdli::testing::g_counting;
 
 using namespace cdli::sim;
 using cdli::mech::Mat3;
