@@ -15,6 +15,18 @@ option(CDLI_BENCH "Build Google Benchmark programs" ON)
 
 include(cmake/flags.cmake)
 
+# A compiler cache shared by every clone on the machine: paths are rewritten relative to the
+# source tree and the build directory is not hashed, so a fresh clone of an unchanged tree
+# (what CI builds) compiles from the cache. Off with -DCDLI_CCACHE=OFF.
+option(CDLI_CCACHE "Compile through ccache when it is installed" ON)
+find_program(CDLI_CCACHE_PROGRAM ccache)
+if(CDLI_CCACHE AND CDLI_CCACHE_PROGRAM)
+  set(cdli_launcher ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1
+                    CCACHE_SLOPPINESS=include_file_mtime,include_file_ctime ${CDLI_CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${cdli_launcher})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${cdli_launcher})
+endif()
+
 enable_testing()
 find_package(GTest REQUIRED)
 

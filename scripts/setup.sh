@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   # toolchain
-  make git g++ gcc cmake ninja-build pkg-config clang clang-format clang-tidy libclang-rt-14-dev
+  make git g++ gcc cmake ninja-build pkg-config ccache clang clang-format clang-tidy libclang-rt-14-dev
   # libraries
   libgtest-dev libgmock-dev googletest libbenchmark-dev libeigen3-dev libyaml-cpp-dev
   cyclonedds-dev cyclonedds-tools libode-dev nlohmann-json3-dev rt-tests libssl-dev
