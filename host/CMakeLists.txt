@@ -64,3 +64,8 @@ cdli_host(cdli-otd)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sil/CMakeLists.txt AND TARGET cdli_sim AND TARGET cdli_control AND TARGET cdli_vem)
   add_subdirectory(sil)
 endif()
+
+# The live system's processes (issue 8 section 4); after the SIL, whose pieces they reuse.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/live/CMakeLists.txt AND TARGET cdli_sil AND TARGET cdli_dds)
+  add_subdirectory(live)
+endif()

@@ -18,6 +18,9 @@ add_subdirectory(dds)
 if(TARGET cdli_bridge)
   add_subdirectory(bridge)
 endif()
+if(TARGET cdli_dashboard_api AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/CMakeLists.txt)
+  add_subdirectory(dashboard)
+endif()
 
 # The mechanism in software (the simulator issue); last, so that it sees every host library.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)

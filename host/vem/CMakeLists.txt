@@ -19,3 +19,10 @@ cdli_host(cdli_vem)
 add_executable(cdli-vem-probe src/vem_probe.cpp)
 target_link_libraries(cdli-vem-probe PRIVATE cdli_vem)
 cdli_host(cdli-vem-probe)
+
+# cdli-vem: the VEM stand-in as a live-system process (docs/live.md), when the DDS side exists.
+if(TARGET cdli_dds AND TARGET cdli_rt AND TARGET cdli_mechanics)
+  add_executable(cdli-vem tools/cdli_vem.cpp)
+  target_link_libraries(cdli-vem PRIVATE cdli_vem cdli_dds cdli_rt cdli_mechanics)
+  cdli_host(cdli-vem)
+endif()
