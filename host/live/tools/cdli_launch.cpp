@@ -2,6 +2,9 @@
 // cdli-launch: starts the live system in order, watches it, tears it down (docs/live.md).
 //   cdli-launch [--run-dir DIR] [--udp-base PORT] [--hil INSTANCE] [--duration-s S] [--grace-s S]
 //               [--scene FILE] [--gait FILE | --gait-speed V] [--fixture hold|active] [--no-vem]
+//               [--domain N] [--reel-watchdog-ms MS] [--no-sim]
+// --no-sim: the reels run their built-in single-reel plants (far ends fixed: the platforms are
+// held where they are) and the bridge runs without F/T and IMU (--no-sensors).
 //               [--no-auto-arm | --arm-only] [--no-restart] [--dashboard PATH] [--status-every-s S]
 //               [--sim-arg ARG]... [--bridge-arg ARG]...
 // Order: the reels' parameter files (provisioned for this machine), cdli-sim (ready: its HIL
@@ -182,6 +185,12 @@ int main(int argc, char** argv) {
   bool auto_arm = true;
   bool restart = true;
   bool arm_only = false;
+  bool sim_on = true;
+  bool factory_params = false;
+  // A DDS domain of its own (the contact topics have no partition): two launches, or a launch
+  // and a test bridge, on one machine never see each other's contacts or commands.
+  int domain = 1 + static_cast<int>(getpid() % 200);
+  std::string reel_watchdog_ms = "100";
   std::string dashboard = CDLI_DASHBOARD_BIN;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -216,6 +225,15 @@ int main(int argc, char** argv) {
       vem_on = false;
     } else if (a == "--no-auto-arm") {
       auto_arm = false;
+    } else if (a == "--domain" && has) {
+      domain = std::atoi(argv[++i]);
+      if (domain < 0 || domain > 230) return usage("--domain must be 0..230");
+    } else if (a == "--reel-watchdog-ms" && has) {
+      reel_watchdog_ms = argv[++i];
+    } else if (a == "--factory-params") {
+      factory_params = true;
+    } else if (a == "--no-sim") {
+      sim_on = false;
     } else if (a == "--arm-only") {
       arm_only = true;
       auto_arm = false;
@@ -254,17 +272,38 @@ int main(int argc, char** argv) {
   std::vector<Child> kids;
   Child sim;
   sim.name = "cdli-sim";
-  sim.args = {CDLI_SIM_BIN, "--udp-base", std::to_string(udp_base), "--hil",   hil,  "--fixture",
-              fixture,      "--cmd",      run_dir + "/sim.cmd",     "--scene", scene};
+  sim.args = {CDLI_SIM_BIN,
+              "--udp-base",
+              std::to_string(udp_base),
+              "--hil",
+              hil,
+              "--fixture",
+              fixture,
+              "--cmd",
+              run_dir + "/sim.cmd",
+              "--scene",
+              scene,
+              "--domain",
+              std::to_string(domain)};
   sim.args.insert(sim.args.end(), sim_extra.begin(), sim_extra.end());
   sim.log = run_dir + "/sim.log";
-  kids.push_back(sim);
+  if (sim_on) kids.push_back(sim);
   for (int p = 0; p < 2; ++p) {
     for (int n = 0; n < 8; ++n) {
       Child r;
       r.name = "cdli-reel-" + std::to_string(p) + "-" + std::to_string(n);
       const std::string params = run_dir + "/reel-" + std::to_string(p) + "-" + std::to_string(n) + ".nvm";
-      const std::string perr = cdli::live::provision_reel_params(params, machine);
+      std::string perr;
+      if (factory_params) {
+        // cdli-reel's own --provision (fw::ReelParams{}: the MCU's 5 kHz gains).
+        (void)std::remove(params.c_str());
+        const std::string cmd = std::string(CDLI_REEL_BIN) + " --provision --node " + std::to_string(n) +
+                                " --platform " + std::to_string(p) + " --bus mem:provision --params " + params +
+                                " >/dev/null 2>&1";
+        if (std::system(cmd.c_str()) != 0) perr = "cdli-reel --provision failed for " + params;
+      } else {
+        perr = cdli::live::provision_reel_params(params, machine);
+      }
       if (!perr.empty()) {
         std::fprintf(stderr, "cdli-launch: %s\n", perr.c_str());
         return 1;
@@ -278,8 +317,9 @@ int main(int argc, char** argv) {
                 bus[static_cast<std::size_t>(p * 2 + n / 4)],
                 "--params",
                 params,
-                "--hil",
-                hil};
+                "--watchdog-ms",
+                reel_watchdog_ms};
+      if (sim_on) r.args.insert(r.args.end(), {"--hil", hil});
       r.log = run_dir + "/" + r.name + ".log";
       kids.push_back(r);
     }
@@ -287,14 +327,15 @@ int main(int argc, char** argv) {
   if (vem_on) {
     Child v;
     v.name = "cdli-vem";
-    v.args = {CDLI_VEM_BIN, "--scene", scene};
+    v.args = {CDLI_VEM_BIN, "--scene", scene, "--domain", std::to_string(domain)};
     v.log = run_dir + "/vem.log";
     kids.push_back(v);
   }
   Child br;
   br.name = "cdli-bridge";
-  br.args = {CDLI_BRIDGE_BIN, "--udp-base", std::to_string(udp_base)};
+  br.args = {CDLI_BRIDGE_BIN, "--udp-base", std::to_string(udp_base), "--domain", std::to_string(domain)};
   if (auto_arm) br.args.emplace_back("--auto-arm");
+  if (!sim_on) br.args.emplace_back("--no-sensors");  // no F/T or IMU node without the sim
   // The operator token: made here before the bridge starts, so that the launcher can sign the
   // arming command of --arm-only (the dashboard does the same for a person).
   const std::string token_path = run_dir + "/auth/token";
@@ -418,15 +459,17 @@ int main(int argc, char** argv) {
     return pred();
   };
 
-  std::printf("cdli-launch: run directory %s, buses udp %d..%d, HIL /cdli-hil-%s\n", run_dir.c_str(), udp_base,
-              udp_base + 3, hil.c_str());
+  std::printf("cdli-launch: run directory %s, buses udp %d..%d, HIL /cdli-hil-%s, DDS domain %d\n", run_dir.c_str(),
+              udp_base, udp_base + 3, hil.c_str(), domain);
   std::fflush(stdout);
   // cdli-sim: ready once its HIL region exists (the reels map it at start).
-  Child& s0 = kids[0];
-  if (!start(s0)) return fail_start("cannot fork cdli-sim");
-  write_pids(run_dir, kids);
-  if (!wait_for([&] { return file_has(s0.log, "cdli-sim: HIL"); }, 10.0) || !s0.alive)
-    return fail_start("cdli-sim did not come up: " + s0.death);
+  if (sim_on) {
+    Child& s0 = kids[0];
+    if (!start(s0)) return fail_start("cannot fork cdli-sim");
+    write_pids(run_dir, kids);
+    if (!wait_for([&] { return file_has(s0.log, "cdli-sim: HIL"); }, 10.0) || !s0.alive)
+      return fail_start("cdli-sim did not come up: " + s0.death);
+  }
   // The reels: ready once each has booted and printed its line.
   for (Child& c : kids) {
     if (c.name.rfind("cdli-reel", 0) == 0 && !start(c)) return fail_start("cannot fork " + c.name);
@@ -456,7 +499,9 @@ int main(int argc, char** argv) {
   if (arm_only) {
     // ARMED and no further: the platforms held at pretension and homed, not ACTIVE.
     cdli::dds::Node node;
-    const std::string ne = node.open(cdli::dds::NodeOptions{});
+    cdli::dds::NodeOptions no;
+    no.domain = static_cast<dds_domainid_t>(domain);
+    const std::string ne = node.open(no);
     bool armed = false;
     if (!ne.empty()) {
       std::fprintf(stderr, "cdli-launch: DDS: %s (cannot arm)\n", ne.c_str());
@@ -476,7 +521,15 @@ int main(int argc, char** argv) {
         const std::int64_t now_ns = static_cast<std::int64_t>(rt.tv_sec) * 1000000000LL + rt.tv_nsec;
         cdli::dds::sign(token, ++nonce, now_ns + 5000000000LL, c);
         (void)node.write(cdli::dds::Topic::kCommand, &c);
-        armed = wait_for([&] { return file_has(bl, "cdli-bridge: ARMED"); }, 1.0);
+        // One command, then time for the whole sequence (clear, arm, pretension, homing): a
+        // repeated arm restarts it.
+        armed = wait_for([&] { return file_has(bl, "cdli-bridge: ARMED"); }, 15.0);
+        std::array<cdli_msg_CommandReply, 4> rep{};
+        const int nr = node.take(cdli::dds::Topic::kCommandReply, rep.data(), sizeof(cdli_msg_CommandReply), 4);
+        for (int i = 0; i < nr; ++i) {
+          std::printf("cdli-launch: the bridge answered the arming command: %s\n",
+                      rep[static_cast<std::size_t>(i)].text);
+        }
       }
     }
     std::printf("cdli-launch: %s\n", armed ? "bridge ARMED by the launcher (--arm-only)" : "could not arm the bridge");
@@ -519,9 +572,10 @@ int main(int argc, char** argv) {
         if (c.name == "cdli-vem") vem_ok = c.alive;
         if (!c.alive) dead += (dead.empty() ? "" : ",") + c.name;
       }
+      if (!sim_on) sim_ok = true;
       std::printf("%s%7.1f s | sim %s | reels %d/16 | vem %s | bridge %s | hazard events %llu | dead: %s%s",
-                  tty ? "\r\033[K" : "", since(), sim_ok ? "up" : "DOWN", reels,
-                  vem_on ? (vem_ok ? "up" : "DOWN") : "off", bridge_state.c_str(),
+                  tty ? "\r\033[K" : "", since(), !sim_on ? "off (built-in reel plants)" : (sim_ok ? "up" : "DOWN"),
+                  reels, vem_on ? (vem_ok ? "up" : "DOWN") : "off", bridge_state.c_str(),
                   static_cast<unsigned long long>(hazard_lines), dead.empty() ? "none" : dead.c_str(), tty ? "" : "\n");
       std::fflush(stdout);
     }

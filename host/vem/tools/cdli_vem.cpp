@@ -126,6 +126,13 @@ int main(int argc, char** argv) {
     if (!contacts.write(t)) std::fprintf(stderr, "cdli-vem: the material table was not written\n");
   }
 
+  // Soft real time, but the host's VEM watchdog fires after 30 ms without a set: on a loaded
+  // machine a SCHED_OTHER process is descheduled that long (seen), so SCHED_FIFO when permitted.
+  cdli::rt::RtRequest rq;
+  rq.fifo_priority = 40;
+  rq.lock_memory = false;
+  const cdli::rt::RtReport rr = cdli::rt::setup_current_thread(rq);
+  std::fprintf(stderr, "cdli-vem: %s\n%s", rr.fifo ? "SCHED_FIFO" : "SCHED_OTHER", rr.notes.c_str());
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   (void)sigaction(SIGINT, &sa, nullptr);

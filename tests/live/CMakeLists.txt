@@ -1,0 +1,24 @@
+# SPDX-License-Identifier: Apache-2.0
+# The live system's tests (issue 8 sections 4 and 7): 19 real-time processes per scenario on 2
+# cores cannot keep their periods under the sanitizers, so, as tests/bridge, release builds only.
+if(CDLI_SANITIZE OR NOT TARGET cdli-launch)
+  return()
+endif()
+add_executable(test_live test_live.cpp)
+target_link_libraries(test_live PRIVATE cdli_dds cdli_rt cdli_canport cdli_control GTest::gtest_main)
+target_compile_definitions(test_live PRIVATE CDLI_LAUNCH_BIN="$<TARGET_FILE:cdli-launch>")
+add_dependencies(test_live cdli-launch)
+cdli_host(test_live)
+gtest_discover_tests(test_live TEST_PREFIX "live." PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE
+  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
+
+add_executable(cdli-live-dds-peer dds_peer.cpp)
+target_link_libraries(cdli-live-dds-peer PRIVATE cdli_dds cdli_rt)
+cdli_host(cdli-live-dds-peer)
+add_executable(test_live_partition test_partition.cpp)
+target_link_libraries(test_live_partition PRIVATE cdli_rt GTest::gtest_main)
+target_compile_definitions(test_live_partition PRIVATE CDLI_DDS_PEER_BIN="$<TARGET_FILE:cdli-live-dds-peer>")
+add_dependencies(test_live_partition cdli-live-dds-peer)
+cdli_host(test_live_partition)
+# Its own DDS configuration per namespace (the veth pair), not the loopback one.
+gtest_discover_tests(test_live_partition TEST_PREFIX "live." PROPERTIES TIMEOUT 60 RUN_SERIAL TRUE)
