@@ -11,11 +11,17 @@ packages=(
   cyclonedds-dev cyclonedds-tools libode-dev nlohmann-json3-dev rt-tests libssl-dev
   # tools the tests and reports use
   gnuplot-nox can-utils iproute2 python3 bc
+  # the dashboard: its HTTP library, Node for the page's bundle (npm ci pulls three, esbuild and
+  # playwright-core from the npm registry once), and the browser its tests drive
+  libcpp-httplib-dev nodejs chromium
   # the SocketCAN VM: qemu under TCG, Debian's own kernel with the CAN modules, busybox as init
   qemu-system-x86 linux-image-amd64 busybox-static cpio
   # the reel board: the ARM toolchain, QEMU for Cortex-M4 tests, flashing tools
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm openocd stlink-tools
 )
+
+# npm: Debian's package, unless the installed nodejs already brings it (NodeSource's does).
+command -v npm >/dev/null 2>&1 || packages+=(npm)
 
 missing=()
 for p in "${packages[@]}"; do

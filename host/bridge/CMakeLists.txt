@@ -2,7 +2,7 @@
 # cdli-bridge: the live system's host (docs/bridge.md).
 add_library(cdli_bridge STATIC src/bridge.cpp)
 target_include_directories(cdli_bridge PUBLIC include)
-target_link_libraries(cdli_bridge PUBLIC cdli_control cdli_dds cdli_rt cdli_haptics cdli_canport)
+target_link_libraries(cdli_bridge PUBLIC cdli_control cdli_dds cdli_rt cdli_haptics cdli_canport PRIVATE cdli_fw_core)
 cdli_host(cdli_bridge)
 
 add_executable(cdli-bridge src/bridge_main.cpp)

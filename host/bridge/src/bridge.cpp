@@ -7,6 +7,8 @@
 #include <ctime>
 
 #include "can/can_backends.hpp"
+#include "cdli/protocol/protocol.hpp"
+#include "core/reel_params.hpp"
 
 namespace cdli::bridge {
 
@@ -67,6 +69,7 @@ std::string Bridge::open(const BridgeOptions& opt) {
   if (!err.empty()) return err;
   const std::uint16_t epoch =
       opt.epoch != 0U ? opt.epoch : static_cast<std::uint16_t>(((rt::mono_ns() / 1000) & 0xFFFF) | 1);
+  epoch_ = epoch;
   for (std::size_t b = 0; b < 4; ++b) {
     ports_[b] = can::open_port(opt.buses[b]);
     if (!ports_[b].port) return "bus " + std::to_string(b) + " (" + opt.buses[b] + "): " + ports_[b].error;
@@ -99,6 +102,18 @@ std::string Bridge::open(const BridgeOptions& opt) {
       const auto topic = static_cast<dds::Topic>(t);
       const bool sub = topic == dds::Topic::kCommand;
       if ((sub ? node_->reader(topic) : node_->writer(topic)) <= 0) return node_->error();
+    }
+    // The parameter service's own ports: heartbeats (the reels' epochs) and parameter replies
+    // only. A backend that allows one port per bus (mem:) leaves the service unavailable.
+    for (std::size_t b = 0; b < 4 && param_error_.empty(); ++b) {
+      can::OpenResult r = can::open_port(opt.buses[b]);
+      if (!r.port) {
+        param_error_ = "parameter service unavailable: bus " + std::to_string(b) + ": " + r.error;
+        break;
+      }
+      const std::array<can::Filter, 2> f{can::Filter{0x600U, 0x7F8U}, can::Filter{0x720U, 0x7F8U}};
+      (void)r.port->set_filters(f.data(), f.size());
+      param_ports_[b] = std::move(r.port);
     }
     if (!opt.token_path.empty()) {
       dds::Token tok{};
@@ -281,6 +296,12 @@ void Bridge::dds_loop() {
           case dds::CommandOp::kReset:
             queued = ops_.push(RtOp::kReset);
             break;
+          case dds::CommandOp::kParamGet:
+          case dds::CommandOp::kParamSet:
+          case dds::CommandOp::kParamSave:
+            if (param_request(c, rep)) continue;  // the reel's answer is the reply
+            (void)node_->write(dds::Topic::kCommandReply, &rep);
+            continue;
           default:
             break;
         }
@@ -291,6 +312,7 @@ void Bridge::dds_loop() {
       (void)std::snprintf(rep.text, sizeof(rep.text), "%s", why);
       (void)node_->write(dds::Topic::kCommandReply, &rep);
     }
+    param_poll(rt::mono_ns());
     cdli_msg_PlatformState ps{};
     while (pub_platform_.pop(ps)) (void)node_->write(dds::Topic::kPlatformState, &ps);
     ReelSnapshot rs{};
@@ -333,6 +355,116 @@ void Bridge::dds_loop() {
         (void)node_->write(dds::Topic::kBridgeStats, &bs);
       }
     }
+  }
+}
+
+namespace {
+
+const char* param_result_text(std::uint8_t r) {
+  static constexpr std::array<const char*, 6> kText{
+      "ok", "unknown parameter id", "out of range", "read-only", "storage error", "refused: the reel is not idle"};
+  return r < kText.size() ? kText[r] : "unknown result";
+}
+
+}  // namespace
+
+bool Bridge::param_request(const cdli_msg_Command& c, cdli_msg_CommandReply& rep) {
+  rep.accepted = 0U;
+  if (c.platform > 1U || c.node > 7U) {
+    (void)std::snprintf(rep.text, sizeof(rep.text), "parameter ops need one platform (0|1) and node (0..7)");
+    return false;
+  }
+  const std::uint8_t bus = static_cast<std::uint8_t>(c.platform * 2U + c.node / 4U);
+  if (!param_ports_[bus]) {
+    (void)std::snprintf(rep.text, sizeof(rep.text), "%.90s", param_error_.c_str());
+    return false;
+  }
+  const auto op = static_cast<dds::CommandOp>(c.op);
+  std::uint16_t id = 0U;
+  if (op != dds::CommandOp::kParamSave) {
+    const std::size_t len = strnlen(c.name, sizeof(c.name));
+    const fw::ParamDesc* d = nullptr;
+    for (const fw::ParamDesc& p : fw::kParamTable) {
+      if (std::strlen(p.name) == len && std::strncmp(p.name, c.name, len) == 0) d = &p;
+    }
+    if (d == nullptr) {
+      (void)std::snprintf(rep.text, sizeof(rep.text), "unknown parameter '%.31s'", c.name);
+      return false;
+    }
+    id = d->id;
+  }
+  if (op == dds::CommandOp::kParamSet && !std::isfinite(c.value)) {
+    (void)std::snprintf(rep.text, sizeof(rep.text), "the value must be finite");
+    return false;
+  }
+  if (!param_resp_[bus][c.node].epoch_known()) {
+    (void)std::snprintf(rep.text, sizeof(rep.text), "no heartbeat from that reel yet");
+    return false;
+  }
+  ParamPending* slot = nullptr;
+  for (ParamPending& p : param_pending_) {
+    if (!p.used) {
+      slot = &p;
+      break;
+    }
+  }
+  if (slot == nullptr) {
+    (void)std::snprintf(rep.text, sizeof(rep.text), "busy: 8 parameter requests are pending");
+    return false;
+  }
+  protocol::ParamRequest m{};
+  m.sender = static_cast<std::uint8_t>(protocol::Sender::kBridge);
+  m.op = static_cast<std::uint8_t>(op == dds::CommandOp::kParamGet   ? protocol::ParamOp::kGet
+                                   : op == dds::CommandOp::kParamSet ? protocol::ParamOp::kSet
+                                                                     : protocol::ParamOp::kSave);
+  m.param_id = id;
+  m.value = static_cast<float>(c.value);
+  m.seq = param_seq_[bus][c.node]++;
+  can::Frame f;
+  if (!protocol::encode(m, c.node, epoch_, f).ok() || param_ports_[bus]->send(f) != can::PortStatus::kOk) {
+    (void)std::snprintf(rep.text, sizeof(rep.text), "the parameter request could not be sent");
+    return false;
+  }
+  *slot = ParamPending{true, c.nonce, bus, c.node, m.op, id, rt::mono_ns() + 500'000'000LL};
+  return true;
+}
+
+void Bridge::param_poll(std::int64_t now_ns) {
+  for (std::size_t b = 0; b < 4; ++b) {
+    if (!param_ports_[b]) continue;
+    can::Frame f;
+    for (int k = 0; k < 64 && param_ports_[b]->receive(f) == can::PortStatus::kOk; ++k) {
+      std::uint8_t node = 0U;
+      if (f.id >= 0x600U && f.id < 0x608U) {
+        protocol::NodeHeartbeat hb{};
+        if (protocol::receive(f, param_hb_[b][f.id - 0x600U], param_rx_, hb, node)) {
+          (void)param_resp_[b][f.id - 0x600U].announce_epoch(hb.epoch);
+        }
+      } else if (f.id >= 0x720U && f.id < 0x728U) {
+        protocol::ParamResponse r{};
+        if (!protocol::receive(f, param_resp_[b][f.id - 0x720U], param_rx_, r, node)) continue;
+        for (ParamPending& p : param_pending_) {
+          if (!p.used || p.bus != b || p.node != node || p.op != r.op || (p.op != 3U && p.id != r.param_id)) continue;
+          cdli_msg_CommandReply rep{};
+          rep.nonce = p.nonce;
+          rep.accepted = r.result == 0U ? 1U : 0U;
+          rep.code = r.result;
+          rep.value = static_cast<double>(r.value);
+          (void)std::snprintf(rep.text, sizeof(rep.text), "%s", param_result_text(r.result));
+          (void)node_->write(dds::Topic::kCommandReply, &rep);
+          p.used = false;
+          break;
+        }
+      }
+    }
+  }
+  for (ParamPending& p : param_pending_) {
+    if (!p.used || now_ns < p.deadline_ns) continue;
+    cdli_msg_CommandReply rep{};
+    rep.nonce = p.nonce;
+    (void)std::snprintf(rep.text, sizeof(rep.text), "no answer from the reel within 500 ms");
+    (void)node_->write(dds::Topic::kCommandReply, &rep);
+    p.used = false;
   }
 }
 

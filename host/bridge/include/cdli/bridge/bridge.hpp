@@ -22,6 +22,8 @@
 #include "cdli/dds/node.hpp"
 #include "cdli/haptics/contact_dds.hpp"
 #include "cdli/mechanics/geometry.hpp"
+#include "cdli/protocol/e2e.hpp"
+#include "cdli/protocol/receive.hpp"
 #include "cdli/rt/periodic.hpp"
 #include "cdli/rt/spsc_queue.hpp"
 
@@ -80,6 +82,21 @@ class Bridge {
  private:
   void rt_loop();
   void dds_loop();
+  // Parameter service (kParamGet/kParamSet/kParamSave): the DDS thread forwards each to the
+  // reel's parameter service over CAN on ports of its own (one more socket per bus, so the
+  // real-time thread's ReelLinks never see these frames), and replies when the reel answers.
+  // False: `rep` holds the immediate refusal; true: the reply follows from param_poll().
+  bool param_request(const cdli_msg_Command& c, cdli_msg_CommandReply& rep);
+  void param_poll(std::int64_t now_ns);
+  struct ParamPending {
+    bool used{false};
+    std::uint64_t nonce{0};
+    std::uint8_t bus{0};
+    std::uint8_t node{0};
+    std::uint8_t op{0};
+    std::uint16_t id{0};
+    std::int64_t deadline_ns{0};
+  };
 
   BridgeOptions opt_{};
   mech::Machine machine_{};
@@ -102,6 +119,15 @@ class Bridge {
     std::array<cdli_msg_ReelEntry, 8> entries{};
   };
   rt::SpscQueue<ReelSnapshot, 8> pub_reels_{};
+
+  std::array<std::unique_ptr<can::CanPort>, 4> param_ports_{};
+  std::string param_error_;
+  std::array<std::array<protocol::E2eStream, 8>, 4> param_hb_{};
+  std::array<std::array<protocol::E2eStream, 8>, 4> param_resp_{};
+  std::array<std::array<std::uint8_t, 8>, 4> param_seq_{};
+  std::array<ParamPending, 8> param_pending_{};
+  protocol::RxStats param_rx_{};
+  std::uint16_t epoch_{0};
 
   rt::RtReport rt_report_{};
   std::atomic<bool> running_{false};

@@ -1,0 +1,20 @@
+# SPDX-License-Identifier: Apache-2.0
+# The dashboard: request validation, JSON and token handling (unit tests, also under the
+# sanitizers), and the page in a real headless Chromium against a running system.
+find_package(nlohmann_json REQUIRED)
+add_executable(test_dashboard_api test_dashboard_api.cpp)
+target_link_libraries(test_dashboard_api PRIVATE cdli_dashboard_api nlohmann_json::nlohmann_json GTest::gtest_main)
+cdli_host(test_dashboard_api)
+gtest_discover_tests(test_dashboard_api TEST_PREFIX "dashboard." PROPERTIES TIMEOUT 60)
+
+# 17 real-time processes, a browser and the dashboard on 2 cores: a release-build test (under
+# ASan the reels cannot keep 1 kHz, as for the bridge's live test), run alone.
+if(CDLI_SANITIZE OR NOT TARGET cdli-bridge OR NOT TARGET cdli-reel OR NOT TARGET cdli-ctl)
+  return()
+endif()
+add_executable(dash-hil-plant dash_hil_plant.cpp)
+target_link_libraries(dash-hil-plant PRIVATE cdli_plant cdli_canport rt)
+cdli_host(dash-hil-plant)
+add_executable(dash-can-observer dash_can_observer.cpp)
+target_link_libraries(dash-can-observer PRIVATE cdli_canport cdli_common)
+cdli_host(dash-can-observer)

@@ -1,0 +1,353 @@
+// SPDX-License-Identifier: Apache-2.0
+// The dashboard in a real headless Chromium (Debian's, driven by playwright-core) against a
+// running system: 16 cdli-reel processes on four UDP CAN buses (one behind a HIL slot whose
+// plant can cut its cable), cdli-bridge, cdli-dashboard with the CAN e-stop on every bus, and
+// an independent CAN observer that reports each reel's own state frames. Checks, in order:
+//   the page loads and shows 16 reels whose values change;
+//   arming without the token is refused (page, HTTP API and cdli-ctl), with no change;
+//   bad requests get their 4xx (bad JSON, unknown command, oversized, replayed, expired);
+//   enable and activate with the token bring both platforms to ACTIVE;
+//   a cut cable turns that reel red with its reason;
+//   E-STOP puts every reel in ESTOP within 100 ms of the click (the reels' own CAN frames),
+//   and the page shows it;
+//   a killed bridge turns the page stale.
+// Screenshots go to docs/. Any missing piece (npm modules, Chromium) is a failure, never a skip.
+'use strict';
+const { spawn, spawnSync } = require('child_process');
+const fs = require('fs');
+const os = require('os');
+const path = require('path');
+const readline = require('readline');
+
+const env = (k) => {
+  const v = process.env[k];
+  if (!v) throw new Error(`environment variable ${k} is not set (run this through ctest)`);
+  return v;
+};
+const BIN = {
+  reel: env('CDLI_REEL'), bridge: env('CDLI_BRIDGE'), dashboard: env('CDLI_DASHBOARD'), ctl: env('CDLI_CTL'),
+  hil: env('CDLI_HIL_PLANT'), observer: env('CDLI_OBSERVER'),
+};
+const CONFIG = env('CDLI_CONFIG');
+const DOCS = env('CDLI_DOCS');
+const NODE_MODULES = env('CDLI_NODE_MODULES');
+const OUT = env('CDLI_OUT');
+env('CYCLONEDDS_URI');
+const CHROMIUM = '/usr/bin/chromium';
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const t0 = Date.now();
+const log = (...a) => console.log(`[${((Date.now() - t0) / 1000).toFixed(2)} s]`, ...a);
+const results = { checks: [] };
+let failures = 0;
+function check(cond, what, detail = '') {
+  results.checks.push({ what, ok: !!cond, detail: String(detail) });
+  console.log(`${cond ? '[  PASSED  ]' : '[  FAILED  ]'} ${((Date.now() - t0) / 1000).toFixed(1)} s: ${what}${detail !== '' ? ` (${detail})` : ''}`);
+  if (!cond) failures += 1;
+  return !!cond;
+}
+function must(cond, what, detail = '') {
+  if (!check(cond, what, detail)) throw new Error(`fatal: ${what}`);
+}
+
+const children = [];
+function start(name, args, opts = {}) {
+  const p = spawn(args[0], args.slice(1), { stdio: ['ignore', 'pipe', 'pipe'], ...opts });
+  p.name = name;
+  p.lines = [];
+  p.exited = null;
+  const rl = readline.createInterface({ input: p.stdout });
+  rl.on('line', (l) => { p.lines.push(l); if (p.onLine) p.onLine(l); });
+  p.stderr.on('data', (d) => { p.err = (p.err || '') + d.toString(); });
+  p.on('exit', (code, sig) => { p.exited = { code, sig }; });
+  children.push(p);
+  return p;
+}
+async function waitFor(pred, timeoutMs, stepMs = 20) {
+  const end = Date.now() + timeoutMs;
+  for (;;) {
+    const v = await pred();
+    if (v) return v;
+    if (Date.now() > end) return null;
+    await sleep(stepMs);
+  }
+}
+function cleanup() {
+  for (const p of children) if (p.exited === null) { try { p.kill('SIGTERM'); } catch (e) { /* gone */ } }
+}
+process.on('exit', cleanup);
+
+async function main() {
+  must(fs.existsSync(CHROMIUM), `Chromium is at ${CHROMIUM}`, 'scripts/setup.sh installs Debian\'s chromium');
+  let chromium;
+  try {
+    ({ chromium } = require(path.join(NODE_MODULES, 'playwright-core')));
+  } catch (e) {
+    must(false, 'playwright-core is installed', `${NODE_MODULES}: ${e.message} (the build runs npm ci)`);
+  }
+
+  const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'cdli-dash-'));
+  const tokenPath = path.join(tmp, 'operator.token');
+  const base = 20000 + (process.pid % 4000) * 4;
+  const buses = [0, 1, 2, 3].map((b) => `udp:239.255.0.1:${base + b}`);
+  const hilInstance = `dash${process.pid}`;
+  const CUT = { platform: 1, node: 5 };
+
+  // The HIL plant of the reel whose cable is cut later.
+  const hil = start('hil', [BIN.hil, '--instance', hilInstance, '--slot', String(CUT.platform * 8 + CUT.node)]);
+  must(await waitFor(() => hil.lines.some((l) => l.includes('ready')), 5000), 'the HIL plant is up', hil.err || '');
+
+  // The browser starts while the machine boots (both take seconds on a loaded machine).
+  const browserP = chromium.launch({
+    executablePath: CHROMIUM,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
+      '--disable-sync', '--no-first-run'],
+  });
+  browserP.catch(() => {});
+  // 16 reels, provisioned like a factory flash, then running with their own plants.
+  const reelArgs = [];
+  for (let p = 0; p < 2; ++p) {
+    for (let n = 0; n < 8; ++n) {
+      const params = path.join(tmp, `reel-${p}-${n}.nvm`);
+      reelArgs.push({ p, n, common: [BIN.reel, '--node', String(n), '--platform', String(p), '--params', params, '--bus', buses[p * 2 + (n >> 2)]] });
+    }
+  }
+  const provisioned = await Promise.all(reelArgs.map(({ common }) => new Promise((resolve) => {
+    const c = spawn(common[0], [...common.slice(1), '--provision'], { stdio: 'ignore' });
+    c.on('exit', (code) => resolve(code));
+  })));
+  must(provisioned.every((c) => c === 0), 'all 16 reels provisioned', provisioned.join(','));
+  for (const { p, n, common } of reelArgs) {
+    const extra = p === CUT.platform && n === CUT.node ? ['--hil', hilInstance] : [];
+    start(`reel-${p}-${n}`, [...common, '--watchdog-ms', '5000', '--run-for-s', '120', ...extra]);
+  }
+  const obs = start('observer', [BIN.observer, ...buses]);
+  const reelState = {};  // "p-n" -> [{t_ms, state, faults}]
+  const estopFrames = [];
+  obs.onLine = (l) => {
+    try {
+      const j = JSON.parse(l);
+      if (j.state !== undefined) (reelState[`${j.platform}-${j.node}`] ||= []).push(j);
+      if (j.estop_sender !== undefined) estopFrames.push(j);
+    } catch (e) { /* not JSON */ }
+  };
+  must(await waitFor(() => obs.lines.length > 0, 5000), 'the CAN observer is up', obs.err || '');
+
+  const dash = start('dashboard', [BIN.dashboard, '--port', '0', '--token', tokenPath, ...buses.flatMap((b) => ['--can', b])]);
+  const urlLine = await waitFor(() => dash.lines.find((l) => l.includes('http://')), 10000);
+  must(urlLine, 'cdli-dashboard listens', dash.err || '');
+  const url = urlLine.match(/http:\/\/[0-9.:]+\//)[0];
+  const tokenLine = dash.lines.findIndex((l) => l.includes('new operator token'));
+  must(tokenLine >= 0, 'the dashboard created the operator token and printed it once');
+  const token = dash.lines[tokenLine + 1].trim();
+  const mode = fs.statSync(tokenPath).mode & 0o777;
+  check(mode === 0o600, 'the token file is 0600', mode.toString(8));
+  check(token === fs.readFileSync(tokenPath).toString('hex') || token.length === 64, 'the printed token is 64 hex digits');
+
+  const bridge = start('bridge', [BIN.bridge, '--config', CONFIG, '--udp-base', String(base), '--no-sensors', '--no-mlock',
+    '--token', tokenPath]);
+
+  const browser = await browserP;
+  log('Chromium is up');
+  try {
+    const page = await browser.newPage({ viewport: { width: 1600, height: 1250 } });
+    page.on('console', (m) => { if (m.type() === 'error') log('page console:', m.text()); });
+    await page.goto(url, { waitUntil: 'domcontentloaded' });
+    const api = (method, p, body, headers = { 'Content-Type': 'application/json' }) =>
+      page.evaluate(async ([m, u, b, h]) => {
+        const r = await fetch(u, { method: m, headers: h, body: b });
+        return { status: r.status, body: await r.text() };
+      }, [method, p, body, headers]);
+    const shot = async (name) => {
+      const ts = Date.now();
+      await page.screenshot({ path: path.join(DOCS, name) });
+      log(`screenshot docs/${name} (${Date.now() - ts} ms)`);
+    };
+    const hostStates = () => page.evaluate(() => [0, 1].map((p) => document.getElementById(`host-${p}`).textContent));
+
+    // 1. The page loads and shows 16 reels whose values change.
+    must(await page.locator('.reel').count() === 16, 'the page shows 16 reels');
+    const live = await waitFor(async () => !(await page.evaluate(() => document.body.classList.contains('stale'))), 20000, 50);
+    must(live, 'the page goes live once the bridge publishes');
+    const ready = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('READY')), 20000, 100);
+    must(ready, 'both platforms reach READY (self-test passed)', (await hostStates()).join(' '));
+    const seen = {};
+    for (let k = 0; k < 20; ++k) {
+      const vals = await page.evaluate(() => [...document.querySelectorAll('.reel')].map((d) => [d.id,
+        d.querySelector('.t').textContent, d.querySelector('.state').textContent]));
+      for (const [id, t, st] of vals) (seen[id] ||= { t: new Set(), st }).t.add(t);
+      if (Object.values(seen).filter((v) => v.t.size > 1).length === 16) break;
+      await sleep(100);
+    }
+    const changing = Object.values(seen).filter((v) => v.t.size > 1).length;
+    const withState = Object.values(seen).filter((v) => v.st !== '--').length;
+    check(withState === 16, 'every reel shows a reported state', withState);
+    check(changing === 16, 'every reel\'s measured tension changes on the page within 2 s', `${changing}/16`);
+    const geometryReady = await waitFor(() => page.evaluate(() => document.querySelector('#view3d canvas') !== null), 5000);
+    check(geometryReady, 'the 3D view is built from the Geometry topic');
+    await shot('dashboard-ready.png');
+
+    // 2. Arming without the token is refused, everywhere, and nothing changes.
+    await page.fill('#token', '');
+    await page.click('#btn-enable');
+    const refused = await waitFor(async () => {
+      const t = await page.textContent('#cmd-result');
+      return t.includes('refused') ? t : null;
+    }, 3000);
+    check(refused && refused.includes('401'), 'the page: Enable without the token is refused with 401', refused);
+    const n = () => Math.floor(Math.random() * 2 ** 50) + 1;
+    const wrong = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token: '00'.repeat(32), nonce: n(), expires_ms: Date.now() + 5000 }));
+    check(wrong.status === 403, 'HTTP: enable with a wrong token gets 403', wrong.body);
+    const ctlNoToken = spawnSync(BIN.ctl, ['enable', '--token', path.join(tmp, 'absent.token'), '--json'], { encoding: 'utf8', timeout: 10000 });
+    check(ctlNoToken.status === 4, 'cdli-ctl enable without a token file exits 4', `${ctlNoToken.status} ${ctlNoToken.stdout}${ctlNoToken.stderr}`);
+    await sleep(300);
+    check((await hostStates()).every((s) => s.endsWith('READY')), 'after the refusals both platforms are still READY',
+      (await hostStates()).join(' '));
+    // Bad requests.
+    const bad = await api('POST', '/api/command', '{"op": "enable",');
+    check(bad.status === 400 && bad.body.includes('bad JSON'), 'HTTP: bad JSON gets 400', bad.body);
+    const unk = await api('POST', '/api/command', JSON.stringify({ op: 'self_destruct' }));
+    check(unk.status === 400 && unk.body.includes('unknown command'), 'HTTP: an unknown command gets 400', unk.body);
+    const big = await api('POST', '/api/command', JSON.stringify({ op: 'disable', name: 'x'.repeat(5000) }));
+    check(big.status === 413, 'HTTP: an oversized body gets 413', big.status);
+    const expired = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token, nonce: n(), expires_ms: Date.now() - 1000 }));
+    check(expired.status === 410, 'HTTP: an expired command gets 410', expired.body);
+    const ctype = await api('POST', '/api/command', '{"op":"disable"}', { 'Content-Type': 'text/plain' });
+    check(ctype.status === 415, 'HTTP: a body that is not application/json gets 415', ctype.body);
+    check((await hostStates()).every((s) => s.endsWith('READY')), 'after the bad requests both platforms are still READY');
+
+    // cdli-ctl against the live system.
+    const st = spawnSync(BIN.ctl, ['status', '--json'], { encoding: 'utf8', timeout: 10000 });
+    let stj = null;
+    try { stj = JSON.parse(st.stdout); } catch (e) { /* checked below */ }
+    check(st.status === 0 && stj && stj.platforms.length === 2 && stj.platforms.every((p) => p.reels.length === 8),
+      'cdli-ctl status --json lists 2 x 8 reels', `${st.status} ${st.stderr}`);
+    const info = spawnSync(BIN.ctl, ['info'], { encoding: 'utf8', timeout: 10000 });
+    check(info.status === 0 && (info.stdout.match(/config/g) || []).length >= 1 && info.stdout.split('\n').length >= 17,
+      'cdli-ctl info prints firmware versions and config hashes of 16 reels', info.status);
+    // Parameters through the bridge to a reel's own parameter service (the reels are IDLE).
+    const ctl = (...a) => spawnSync(BIN.ctl, ['--token', tokenPath, '--json', ...a], { encoding: 'utf8', timeout: 10000 });
+    const pj = (r) => { try { return JSON.parse(r.stdout); } catch (e) { return {}; } };
+    const g0 = ctl('params', 'get', 'R2', 'reel.pretension');
+    check(g0.status === 0 && pj(g0).value === 30, 'cdli-ctl params get R2 reel.pretension reads the default 30 N', `${g0.status} ${g0.stdout}${g0.stderr}`);
+    const s1 = ctl('params', 'set', 'R2', 'reel.pretension', '31.5');
+    const g1 = ctl('params', 'get', 'R2', 'reel.pretension');
+    check(s1.status === 0 && g1.status === 0 && pj(g1).value === 31.5, 'params set then get reads back 31.5 N',
+      `${s1.stdout}${s1.stderr} ${g1.stdout}`);
+    const s2 = ctl('params', 'set', 'R2', 'reel.pretension', '5000');
+    check(s2.status === 1 && pj(s2).text.includes('out of range'), 'params set out of range is refused by the reel (exit 1)', `${s2.status} ${s2.stdout}`);
+    const s3 = ctl('params', 'set', 'R2', 'no.such', '1');
+    check(s3.status === 1 && pj(s3).text.includes('unknown parameter'), 'an unknown parameter is refused (exit 1)', `${s3.status} ${s3.stdout}`);
+    const s4 = ctl('params', 'set', 'R2', 'reel.pretension', '30');
+    check(s4.status === 0, 'params set restores 30 N', s4.stdout);
+    const sv = ctl('params', 'save', 'R2');
+    check(sv.status === 0, 'params save stores the set on the reel', `${sv.status} ${sv.stdout}`);
+    results.ctl_status = st.stdout;
+    results.ctl_info = info.stdout;
+
+    // 3. Enable and activate with the token: signed here, verified by the bridge.
+    await page.fill('#token', token);
+    await page.click('#btn-enable');
+    const armed = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ARMED')), 20000, 100);
+    must(armed, 'Enable with the token arms both platforms', `${await page.textContent('#cmd-result')} ${(await hostStates()).join(' ')}`);
+    // A replay of an accepted nonce is refused.
+    const nonce = n();
+    const first = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token, nonce, expires_ms: Date.now() + 5000 }));
+    const again = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token, nonce, expires_ms: Date.now() + 5000 }));
+    check(first.status !== 409 && again.status === 409 && again.body.includes('replayed'), 'HTTP: a replayed command gets 409',
+      `${first.status} then ${again.status} ${again.body}`);
+    await page.click('#btn-activate');
+    const active = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ACTIVE')), 10000, 100);
+    must(active, 'Activate with the token brings both platforms to ACTIVE', (await hostStates()).join(' '));
+
+    // 4. A cut cable turns that reel red with its reason. At once: the cut needs a reel that
+    //    is tracking a tension (an idle reel's brake holds nothing to lose).
+    const cutId = `#reel-${CUT.platform}-${CUT.node}`;
+    const tCut = Date.now();
+    process.kill(hil.pid, 'SIGUSR1');
+    const red = await waitFor(() => page.evaluate((id) => {
+      const d = document.querySelector(id);
+      return d.classList.contains('state-FAULT') ? d.querySelector('.fault').textContent : null;
+    }, cutId), 5000);
+    check(red !== null, 'the cut reel turns FAULT on the page', red !== null ? red : JSON.stringify(reelState[`${CUT.platform}-${CUT.node}`]));
+    check(red && /cable-cut|tension-low/.test(red), 'the page names the fault reason', red);
+    const colour = await page.evaluate((id) => getComputedStyle(document.querySelector(id)).borderLeftColor, cutId);
+    check(colour === 'rgb(255, 31, 31)', 'the cut reel is drawn red', colour);
+    results.cut_to_page_ms = Date.now() - tCut;
+    const other = await page.evaluate(() => [...document.querySelectorAll('.reel.state-FAULT')].map((d) => d.id));
+    check(other.length === 1, 'only the cut reel is in FAULT', other.join(' '));
+    await sleep(300);
+    await shot('dashboard-cable-cut.png');
+
+    // 5. E-STOP: every reel reports ESTOP on its own CAN status within 100 ms of the click.
+    const before = Object.fromEntries(Object.entries(reelState).map(([k, v]) => [k, v.length]));
+    const tBefore = Date.now();
+    await page.click('#estop');
+    // The click's own moment: the page's handler stamps it (Date.now(), the observer's clock).
+    const tClick = await page.evaluate(() => window.cdliStats.estopClickMs);
+    results.estop_click_dispatch_ms = tClick - tBefore;
+    const allEstop = await waitFor(() => {
+      const t = [];
+      for (let p = 0; p < 2; ++p) {
+        for (let k = 0; k < 8; ++k) {
+          const hist = (reelState[`${p}-${k}`] || []).slice(before[`${p}-${k}`] || 0);
+          const e = hist.find((h) => h.state === 7);
+          if (!e) return null;
+          t.push(e.t_ms);
+        }
+      }
+      return t;
+    }, 3000, 2);
+    must(allEstop, 'every reel reports ESTOP on CAN after the click',
+      JSON.stringify(Object.fromEntries(Object.entries(reelState).map(([k, v]) => [k, v[v.length - 1]]))));
+    const latency = Math.max(...allEstop) - tClick;
+    const firstFrame = estopFrames.filter((f) => f.t_ms >= tClick - 5);
+    const fromDash = firstFrame.filter((f) => f.estop_sender === 1).map((f) => f.t_ms - tClick);
+    const fromBridge = firstFrame.filter((f) => f.estop_sender === 0).map((f) => f.t_ms - tClick);
+    results.estop_latency_ms = latency;
+    results.estop_first_reel_ms = Math.min(...allEstop) - tClick;
+    results.estop_frame_dashboard_ms = fromDash.length ? Math.min(...fromDash) : null;
+    results.estop_frame_bridge_ms = fromBridge.length ? Math.min(...fromBridge) : null;
+    check(latency < 100, 'E-STOP: all 16 reels in ESTOP within 100 ms of the click', `${latency.toFixed(1)} ms (first e-stop frame: dashboard ${results.estop_frame_dashboard_ms?.toFixed(1)} ms, bridge ${results.estop_frame_bridge_ms?.toFixed(1)} ms)`);
+    const pageShows = await waitFor(() => page.evaluate(() => document.querySelectorAll('.reel.state-ESTOP').length === 16), 3000);
+    check(pageShows, 'the page shows all 16 reels in ESTOP');
+    const hsE = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ESTOP')), 3000);
+    check(hsE, 'the page shows both platforms in ESTOP', (await hostStates()).join(' '));
+    const logged = await page.textContent('#events');
+    check(logged.includes('operator e-stop'), 'the event log shows the operator e-stop', logged.slice(0, 200));
+    await shot('dashboard-estop.png');
+
+    // 6. A killed bridge turns the page stale.
+    const tKill = Date.now();
+    process.kill(bridge.pid, 'SIGKILL');
+    const stale = await waitFor(() => page.evaluate(() => document.body.classList.contains('stale')), 5000, 25);
+    const staleSince = await page.evaluate(() => window.cdliStats.staleSince);
+    results.kill_to_stale_ms = staleSince - tKill;  // the page's own moment of turning stale
+    check(stale, 'a killed bridge turns the page stale', `${results.kill_to_stale_ms} ms after the kill`);
+    const banner = await page.evaluate(() => {
+      const b = document.getElementById('stale-banner');
+      return getComputedStyle(b).display !== 'none' ? b.textContent : null;
+    });
+    check(banner && banner.includes('STALE'), 'the stale banner is shown', banner);
+    const grey = await page.evaluate(() => getComputedStyle(document.querySelector('main')).filter);
+    check(grey.includes('grayscale'), 'the stale page is greyed out', grey);
+    const estopUsable = await page.evaluate(() => {
+      const b = document.getElementById('estop');
+      return !b.disabled && getComputedStyle(b).filter === 'none';
+    });
+    check(estopUsable, 'E-STOP stays available on a stale page');
+    await shot('dashboard-stale.png');
+  } finally {
+    await browser.close();
+  }
+}
+
+main()
+  .catch((e) => { failures += 1; console.error(e.stack || e); })
+  .finally(() => {
+    cleanup();
+    results.failures = failures;
+    try { fs.writeFileSync(path.join(OUT, 'dashboard-browser-test.json'), JSON.stringify(results, null, 2)); } catch (e) { /* report only */ }
+    console.log(`${results.checks.filter((c) => c.ok).length} passed, ${results.checks.filter((c) => !c.ok).length + (failures > results.checks.filter((c) => !c.ok).length ? 1 : 0)} failed`);
+    process.exit(failures === 0 ? 0 : 1);
+  });
