@@ -20,16 +20,20 @@ add_custom_command(
   DEPENDS ${CDLI_WEB_SRC}/package.json ${CDLI_WEB_SRC}/package-lock.json
   WORKING_DIRECTORY ${CDLI_WEB_SRC}
   COMMENT "dashboard: npm ci (three, esbuild, playwright-core)")
+# Two bundles: the page itself (small, first) and the 3D view with Three.js (loaded later).
 add_custom_command(
-  OUTPUT ${CDLI_WEB_OUT}/app.js ${CDLI_WEB_OUT}/index.html ${CDLI_WEB_OUT}/style.css
+  OUTPUT ${CDLI_WEB_OUT}/app.js ${CDLI_WEB_OUT}/view3d.js ${CDLI_WEB_OUT}/index.html ${CDLI_WEB_OUT}/style.css
   COMMAND ${CMAKE_COMMAND} -E make_directory ${CDLI_WEB_OUT}
   COMMAND ${CDLI_WEB_SRC}/node_modules/.bin/esbuild ${CDLI_WEB_SRC}/src/app.js --bundle --minify --format=iife
           --target=es2020 --log-level=warning --outfile=${CDLI_WEB_OUT}/app.js
+  COMMAND ${CDLI_WEB_SRC}/node_modules/.bin/esbuild ${CDLI_WEB_SRC}/src/view3d.js --bundle --minify --format=iife
+          --target=es2020 --log-level=warning --outfile=${CDLI_WEB_OUT}/view3d.js
   COMMAND ${CMAKE_COMMAND} -E copy ${CDLI_WEB_SRC}/src/index.html ${CDLI_WEB_SRC}/src/style.css ${CDLI_WEB_OUT}/
   DEPENDS ${CDLI_WEB_SRC}/node_modules/.package-lock.json ${CDLI_WEB_SRC}/src/app.js ${CDLI_WEB_SRC}/src/view3d.js
           ${CDLI_WEB_SRC}/src/index.html ${CDLI_WEB_SRC}/src/style.css
   COMMENT "dashboard: bundling the page with esbuild")
-add_custom_target(dashboard-web ALL DEPENDS ${CDLI_WEB_OUT}/app.js ${CDLI_WEB_OUT}/index.html ${CDLI_WEB_OUT}/style.css)
+add_custom_target(dashboard-web ALL DEPENDS ${CDLI_WEB_OUT}/app.js ${CDLI_WEB_OUT}/view3d.js ${CDLI_WEB_OUT}/index.html
+                                          ${CDLI_WEB_OUT}/style.css)
 
 add_executable(cdli-dashboard src/dashboard_main.cpp)
 target_link_libraries(cdli-dashboard PRIVATE cdli_dashboard_api cdli_haptics cdli_canport PkgConfig::HTTPLIB)

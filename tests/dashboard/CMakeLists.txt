@@ -18,3 +18,7 @@ cdli_host(dash-hil-plant)
 add_executable(dash-can-observer dash_can_observer.cpp)
 target_link_libraries(dash-can-observer PRIVATE cdli_canport cdli_common)
 cdli_host(dash-can-observer)
+find_program(CDLI_NODE node REQUIRED)
+add_test(NAME dashboard.BrowserLiveSystem COMMAND ${CDLI_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.js)
+set_tests_properties(dashboard.BrowserLiveSystem PROPERTIES TIMEOUT 90 RUN_SERIAL TRUE ENVIRONMENT
+  "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml;CDLI_REEL=$<TARGET_FILE:cdli-reel>;CDLI_BRIDGE=$<TARGET_FILE:cdli-bridge>;CDLI_DASHBOARD=$<TARGET_FILE:cdli-dashboard>;CDLI_CTL=$<TARGET_FILE:cdli-ctl>;CDLI_HIL_PLANT=$<TARGET_FILE:dash-hil-plant>;CDLI_OBSERVER=$<TARGET_FILE:dash-can-observer>;CDLI_CONFIG=${CMAKE_SOURCE_DIR}/host/config/cdli.yaml;CDLI_DOCS=${CMAKE_SOURCE_DIR}/docs;CDLI_NODE_MODULES=${CMAKE_SOURCE_DIR}/host/dashboard/web/node_modules;CDLI_OUT=${CMAKE_CURRENT_BINARY_DIR}")

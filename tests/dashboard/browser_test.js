@@ -63,7 +63,7 @@ function start(name, args, opts = {}) {
   children.push(p);
   return p;
 }
-async function waitFor(pred, timeoutMs, stepMs = 20) {
+async function waitFor(pred, timeoutMs, stepMs = 50) {
   const end = Date.now() + timeoutMs;
   for (;;) {
     const v = await pred();
@@ -113,7 +113,7 @@ async function main() {
     }
   }
   const provisioned = await Promise.all(reelArgs.map(({ common }) => new Promise((resolve) => {
-    const c = spawn(common[0], [...common.slice(1), '--provision'], { stdio: 'ignore' });
+    const c = spawn(common[0], [...common.slice(1), '--watchdog-ms', '5000', '--provision'], { stdio: 'ignore' });
     c.on('exit', (code) => resolve(code));
   })));
   must(provisioned.every((c) => c === 0), 'all 16 reels provisioned', provisioned.join(','));
@@ -137,12 +137,13 @@ async function main() {
   const urlLine = await waitFor(() => dash.lines.find((l) => l.includes('http://')), 10000);
   must(urlLine, 'cdli-dashboard listens', dash.err || '');
   const url = urlLine.match(/http:\/\/[0-9.:]+\//)[0];
+  log(`dashboard at ${url}`);
   const tokenLine = dash.lines.findIndex((l) => l.includes('new operator token'));
   must(tokenLine >= 0, 'the dashboard created the operator token and printed it once');
   const token = dash.lines[tokenLine + 1].trim();
   const mode = fs.statSync(tokenPath).mode & 0o777;
   check(mode === 0o600, 'the token file is 0600', mode.toString(8));
-  check(token === fs.readFileSync(tokenPath).toString('hex') || token.length === 64, 'the printed token is 64 hex digits');
+  check(/^[0-9a-f]{64}$/.test(token), 'the printed token is 64 hex digits', token.length);
 
   const bridge = start('bridge', [BIN.bridge, '--config', CONFIG, '--udp-base', String(base), '--no-sensors', '--no-mlock',
     '--token', tokenPath]);
@@ -151,8 +152,10 @@ async function main() {
   log('Chromium is up');
   try {
     const page = await browser.newPage({ viewport: { width: 1600, height: 1250 } });
+    log('page created');
     page.on('console', (m) => { if (m.type() === 'error') log('page console:', m.text()); });
     await page.goto(url, { waitUntil: 'domcontentloaded' });
+    log('page loaded');
     const api = (method, p, body, headers = { 'Content-Type': 'application/json' }) =>
       page.evaluate(async ([m, u, b, h]) => {
         const r = await fetch(u, { method: m, headers: h, body: b });
@@ -166,7 +169,7 @@ async function main() {
     const hostStates = () => page.evaluate(() => [0, 1].map((p) => document.getElementById(`host-${p}`).textContent));
 
     // 1. The page loads and shows 16 reels whose values change.
-    must(await page.locator('.reel').count() === 16, 'the page shows 16 reels');
+    must(await waitFor(async () => (await page.locator('.reel').count()) === 16, 20000), 'the page shows 16 reels');
     const live = await waitFor(async () => !(await page.evaluate(() => document.body.classList.contains('stale'))), 20000, 50);
     must(live, 'the page goes live once the bridge publishes');
     const ready = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('READY')), 20000, 100);
@@ -183,7 +186,7 @@ async function main() {
     const withState = Object.values(seen).filter((v) => v.st !== '--').length;
     check(withState === 16, 'every reel shows a reported state', withState);
     check(changing === 16, 'every reel\'s measured tension changes on the page within 2 s', `${changing}/16`);
-    const geometryReady = await waitFor(() => page.evaluate(() => document.querySelector('#view3d canvas') !== null), 5000);
+    const geometryReady = await waitFor(() => page.evaluate(() => document.querySelector('#view3d canvas') !== null), 20000);
     check(geometryReady, 'the 3D view is built from the Geometry topic');
     await shot('dashboard-ready.png');
 
@@ -242,6 +245,8 @@ async function main() {
     check(s4.status === 0, 'params set restores 30 N', s4.stdout);
     const sv = ctl('params', 'save', 'R2');
     check(sv.status === 0, 'params save stores the set on the reel', `${sv.status} ${sv.stdout}`);
+    const w = spawnSync(BIN.ctl, ['watch', '--count', '2', '--json'], { encoding: 'utf8', timeout: 10000 });
+    check(w.status === 0 && w.stdout.trim().split('\n').length === 2, 'cdli-ctl watch --count 2 refreshes twice', `${w.status}`);
     results.ctl_status = st.stdout;
     results.ctl_info = info.stdout;
 
@@ -249,7 +254,8 @@ async function main() {
     await page.fill('#token', token);
     await page.click('#btn-enable');
     const armed = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ARMED')), 20000, 100);
-    must(armed, 'Enable with the token arms both platforms', `${await page.textContent('#cmd-result')} ${(await hostStates()).join(' ')}`);
+    must(armed, 'Enable with the token arms both platforms',
+      `${await page.textContent('#cmd-result')} ${(await hostStates()).join(' ')}; events: ${(await page.textContent('#events')).slice(0, 400)}`);
     // A replay of an accepted nonce is refused.
     const nonce = n();
     const first = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token, nonce, expires_ms: Date.now() + 5000 }));
@@ -258,7 +264,8 @@ async function main() {
       `${first.status} then ${again.status} ${again.body}`);
     await page.click('#btn-activate');
     const active = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ACTIVE')), 10000, 100);
-    must(active, 'Activate with the token brings both platforms to ACTIVE', (await hostStates()).join(' '));
+    must(active, 'Activate with the token brings both platforms to ACTIVE',
+      `${(await hostStates()).join(' ')}; events: ${(await page.textContent('#events')).slice(0, 400)}`);
 
     // 4. A cut cable turns that reel red with its reason. At once: the cut needs a reel that
     //    is tracking a tension (an idle reel's brake holds nothing to lose).

@@ -36,7 +36,7 @@ namespace {
 using namespace cdli;
 
 std::atomic<bool> g_stop{false};
-httplib::Server* g_server = nullptr;
+constexpr int kMaxStreams = 8;
 
 void on_signal(int) {
   g_stop = true;
@@ -352,9 +352,12 @@ int main(int argc, char** argv) {
   });
 
   httplib::Server svr;
-  g_server = &svr;
   svr.new_task_queue = [] { return new httplib::ThreadPool(16); };
   svr.set_payload_max_length(dashboard::kMaxBodyBytes);
+  // Every connection holds a pool thread: idle keep-alive connections are let go after 1 s and
+  // the streams are capped, so that an E-STOP request always finds a free thread.
+  svr.set_keep_alive_timeout(1);
+  std::atomic<int> streams{0};
   if (!svr.set_mount_point("/", opt.web_dir)) {
     std::fprintf(stderr, "cdli-dashboard: the page's directory %s does not exist (build the dashboard-web target)\n",
                  opt.web_dir.c_str());
@@ -462,19 +465,28 @@ int main(int argc, char** argv) {
   });
   const auto period = std::chrono::microseconds(static_cast<std::int64_t>(1e6 / opt.rate_hz));
   svr.Get("/api/stream", [&](const httplib::Request&, httplib::Response& res) {
+    if (streams.load() >= kMaxStreams) {
+      res.status = 503;
+      res.set_content(json_error(503, "too many open pages (at most 8 streams)"), "application/json");
+      return;
+    }
     auto next = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
-    res.set_chunked_content_provider("text/event-stream", [&, next](std::size_t, httplib::DataSink& sink) {
-      if (g_stop) return false;
-      std::this_thread::sleep_until(*next);
-      *next += period;
-      if (*next < std::chrono::steady_clock::now()) *next = std::chrono::steady_clock::now() + period;
-      std::string msg;
-      {
-        std::lock_guard<std::mutex> lk(mu);
-        msg = "data: " + dashboard::state_json(snap, mono_ns(), can_estop.enabled()) + "\n\n";
-      }
-      return sink.write(msg.data(), msg.size());
-    });
+    ++streams;
+    res.set_chunked_content_provider(
+        "text/event-stream",
+        [&, next](std::size_t, httplib::DataSink& sink) {
+          if (g_stop) return false;
+          std::this_thread::sleep_until(*next);
+          *next += period;
+          if (*next < std::chrono::steady_clock::now()) *next = std::chrono::steady_clock::now() + period;
+          std::string msg;
+          {
+            std::lock_guard<std::mutex> lk(mu);
+            msg = "data: " + dashboard::state_json(snap, mono_ns(), can_estop.enabled()) + "\n\n";
+          }
+          return sink.write(msg.data(), msg.size());
+        },
+        [&](bool) { --streams; });
   });
   svr.set_error_handler([](const httplib::Request&, httplib::Response& res) {
     if (res.body.empty()) {

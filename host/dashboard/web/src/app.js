@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // The dashboard page: state over Server-Sent Events (20-30 Hz), a stale alarm when nothing
 // live arrived for 500 ms, the reels, platforms, 3D view, timing and event log, and the
-// operator's commands (E-STOP always, arming ones with the operator token).
-import { View3d } from './view3d.js';
+// operator's commands (E-STOP always, arming ones with the operator token). Three.js is a
+// bundle of its own (view3d.js), loaded once the geometry is known: the E-STOP and the reels
+// must work before half a megabyte of 3D library has been parsed on a slow machine.
 
 const STALE_MS = 500;
 const $ = (id) => document.getElementById(id);
@@ -101,7 +102,7 @@ function renderTopView(svg, p, ps) {
     <text x="4" y="12" fill="#9aa7b4" font-size="10">top view, workspace box dashed</text>`;
 }
 
-function renderPlatform(p, ps) {
+function renderPlatform(p, ps, slow) {
   const d = $(`plat-${p}`);
   d.querySelector('.hs').textContent = ps.host_state;
   d.querySelector('.pos').textContent = ps.p_m.map((v) => fmt(v, 3)).join(', ');
@@ -115,7 +116,7 @@ function renderPlatform(p, ps) {
   fill('cls', ps.dof_class, (td, v) => { td.textContent = v; td.className = `cls-${v}`; });
   fill('ha', ps.h_a, (td, v) => { td.textContent = fmt(v); });
   fill('hr', ps.h_r, (td, v) => { td.textContent = fmt(v); });
-  renderTopView(d.querySelector('svg.top'), p, ps);
+  if (slow) renderTopView(d.querySelector('svg.top'), p, ps);
   const h = $(`host-${p}`);
   h.textContent = `${p === 0 ? 'L' : 'R'}: ${ps.host_state}`;
 }
@@ -138,7 +139,12 @@ function renderTiming(s) {
     &nbsp; reels <b id="reels-live">${reelsLive}</b>/16 alive &nbsp; CAN e-stop ${s.can_estop ? 'on' : 'off'}`;
 }
 
+let eventsKey = '';
 function renderEvents(evs) {
+  // Rebuilt only when the log changed: the list is the page's largest piece of DOM.
+  const key = evs.length ? `${evs.length}/${evs[0].seq}/${evs[0].t_ms}` : '0';
+  if (key === eventsKey) return;
+  eventsKey = key;
   $('events').innerHTML = evs.map((e) => {
     const t = new Date(e.t_ms).toISOString().substring(11, 23);
     const esc = e.text.replace(/[&<>]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;' })[c]);
@@ -146,14 +152,17 @@ function renderEvents(evs) {
   }).join('');
 }
 
+let renders = 0;
 function render(s) {
   lastState = s;
+  // The reels and states at the full rate; the slower panels (top views, timing) at a quarter.
+  const slow = renders++ % 4 === 0;
   for (let p = 0; p < 2; ++p) {
     const ps = s.platforms[p];
     for (const r of ps.reels) renderReel(p, r, ps.tau_min_N, ps.tau_max_N);
-    renderPlatform(p, ps);
+    renderPlatform(p, ps, slow);
   }
-  renderTiming(s);
+  if (slow) renderTiming(s);
   renderEvents(s.events);
   if (view) view.update(s);
 }
@@ -197,7 +206,12 @@ async function loadGeometry() {
     const g = await (await fetch('/api/geometry')).json();
     if (g.valid) {
       geometry = g;
-      try { view = new View3d($('view3d'), g); } catch (e) { console.error('3D view:', e); }
+      const sc = document.createElement('script');
+      sc.src = 'view3d.js';
+      sc.onload = () => {
+        try { view = new window.CdliView3d($('view3d'), g); } catch (e) { console.error('3D view:', e); }
+      };
+      document.body.appendChild(sc);
     }
   } catch (e) { /* retried on the next message */ }
   geometryPending = false;
