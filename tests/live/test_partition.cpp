@@ -101,7 +101,7 @@ TEST(LivePartition, VethNetnsPairLosesLivelinessOnBothSidesWithinTheLease) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     // WHEN the link goes down.
     const long long t_cut = cdli::rt::mono_ns();
-    ASSERT_EQ(sh("ip -n " + ns.a + " link set " + ns.va + " down"), 0);
+    EXPECT_EQ(sh("ip -n " + ns.a + " link set " + ns.va + " down"), 0);
     long long ta_lost = -1;
     long long tb_lost = -1;
     for (int i = 0; i < 300 && (ta_lost < 0 || tb_lost < 0); ++i) {
@@ -109,8 +109,8 @@ TEST(LivePartition, VethNetnsPairLosesLivelinessOnBothSidesWithinTheLease) {
       tb_lost = first_alive(lb, 1, t_cut);
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    ASSERT_GE(ta_lost, 0) << "side A never lost B's liveliness";
-    ASSERT_GE(tb_lost, 0) << "side B never lost A's liveliness";
+    EXPECT_GE(ta_lost, 0) << "side A never lost B's liveliness";
+    EXPECT_GE(tb_lost, 0) << "side B never lost A's liveliness";
     const double ma = static_cast<double>(ta_lost - t_cut) * 1e-6;
     const double mb = static_cast<double>(tb_lost - t_cut) * 1e-6;
     std::printf("[ live ] DDS partition: liveliness lost on side A after %.1f ms, side B after %.1f ms (lease 50 ms)\n",
@@ -119,6 +119,9 @@ TEST(LivePartition, VethNetnsPairLosesLivelinessOnBothSidesWithinTheLease) {
     EXPECT_LT(ma, 150.0);
     EXPECT_LT(mb, 150.0);
   }
+  // The peers end with their namespaces' processes.
+  (void)sh("ip netns pids " + ns.a + " | xargs -r kill");
+  (void)sh("ip netns pids " + ns.b + " | xargs -r kill");
   ta.join();
   tb.join();
   (void)sh("rm -rf " + dir);

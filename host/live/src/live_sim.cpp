@@ -87,7 +87,7 @@ std::string parse_command(const std::string& line, SimCommand& out) {
   }
   if (s.rfind("fault ", 0) == 0) {
     out.kind = SimCommand::Kind::kFault;
-    const std::string err = sil::parse_fault(s.substr(6), out.fault);
+    std::string err = sil::parse_fault(s.substr(6), out.fault);
     if (!err.empty()) return err;
     const std::string why = LiveSim::unsupported_reason(out.fault.kind);
     if (!why.empty()) return "fault " + s.substr(6) + ": not injectable in the live system: " + why;

@@ -314,7 +314,7 @@ int main(int argc, char** argv) {
                 "--platform",
                 std::to_string(p),
                 "--bus",
-                bus[static_cast<std::size_t>(p * 2 + n / 4)],
+                bus[(static_cast<std::size_t>(p) * 2U) + (static_cast<std::size_t>(n) / 4U)],
                 "--params",
                 params,
                 "--watchdog-ms",

@@ -165,7 +165,13 @@ int main(int argc, char** argv) {
   for (const std::string& f : start_faults) {
     cdli::live::SimCommand c;
     const std::string err = cdli::live::parse_command("fault " + f, c);
-    if (!err.empty()) return usage(("--fault " + f + ": " + err).c_str());
+    if (!err.empty()) {
+      std::string msg = "--fault ";
+      msg += f;
+      msg += ": ";
+      msg += err;
+      return usage(msg.c_str());
+    }
     initial.push_back(c);
   }
   if (!cfg.gait_file.empty() && cfg.scene_file.empty()) {
