@@ -133,6 +133,14 @@ async function main() {
   };
   must(await waitFor(() => obs.lines.length > 0, 5000), 'the CAN observer is up', obs.err || '');
 
+  // Exposure: a non-loopback bind needs --allow-remote and a token, or the dashboard refuses to
+  // start (it binds nothing: the refusal comes first).
+  const home = { ...process.env, HOME: tmp };
+  const r1 = spawnSync(BIN.dashboard, ['--bind', '0.0.0.0', '--port', '0'], { encoding: 'utf8', env: home, timeout: 10000 });
+  check(r1.status === 1 && r1.stderr.includes('--allow-remote'), 'a non-loopback bind without --allow-remote is refused', r1.stderr.trim());
+  const r2 = spawnSync(BIN.dashboard, ['--bind', '0.0.0.0', '--port', '0', '--allow-remote'], { encoding: 'utf8', env: home, timeout: 10000 });
+  check(r2.status === 1 && r2.stderr.includes('no operator token'), 'a non-loopback bind without a token is refused', r2.stderr.trim());
+  check(!fs.existsSync(path.join(tmp, '.config')), 'a refused start creates no token file');
   const dash = start('dashboard', [BIN.dashboard, '--port', '0', '--token', tokenPath, ...buses.flatMap((b) => ['--can', b])]);
   const urlLine = await waitFor(() => dash.lines.find((l) => l.includes('http://')), 10000);
   must(urlLine, 'cdli-dashboard listens', dash.err || '');
@@ -250,18 +258,21 @@ async function main() {
     results.ctl_status = st.stdout;
     results.ctl_info = info.stdout;
 
+    // A replay of an accepted arming command is refused (a parameter save of an idle reel: the
+    // one arming command that changes nothing here).
+    const nonce = n();
+    const saveBody = JSON.stringify({ op: 'param_save', platform: 1, node: 2, token, nonce, expires_ms: Date.now() + 5000 });
+    const first = await api('POST', '/api/command', saveBody);
+    const again = await api('POST', '/api/command', saveBody);
+    check(first.status === 200 && again.status === 409 && again.body.includes('replayed'),
+      'HTTP: an accepted arming command sent again gets 409', `${first.status} ${first.body} then ${again.status} ${again.body}`);
+
     // 3. Enable and activate with the token: signed here, verified by the bridge.
     await page.fill('#token', token);
     await page.click('#btn-enable');
     const armed = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ARMED')), 20000, 100);
     must(armed, 'Enable with the token arms both platforms',
       `${await page.textContent('#cmd-result')} ${(await hostStates()).join(' ')}; events: ${(await page.textContent('#events')).slice(0, 400)}`);
-    // A replay of an accepted nonce is refused.
-    const nonce = n();
-    const first = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token, nonce, expires_ms: Date.now() + 5000 }));
-    const again = await api('POST', '/api/command', JSON.stringify({ op: 'enable', token, nonce, expires_ms: Date.now() + 5000 }));
-    check(first.status !== 409 && again.status === 409 && again.body.includes('replayed'), 'HTTP: a replayed command gets 409',
-      `${first.status} then ${again.status} ${again.body}`);
     await page.click('#btn-activate');
     const active = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ACTIVE')), 10000, 100);
     must(active, 'Activate with the token brings both platforms to ACTIVE',
@@ -312,10 +323,12 @@ async function main() {
     const fromDash = firstFrame.filter((f) => f.estop_sender === 1).map((f) => f.t_ms - tClick);
     const fromBridge = firstFrame.filter((f) => f.estop_sender === 0).map((f) => f.t_ms - tClick);
     results.estop_latency_ms = latency;
+    const handled = await waitFor(() => page.evaluate(() => window.cdliStats.estopHandledMs), 2000);
+    results.estop_click_to_handler_ms = handled ? handled - tClick : null;
     results.estop_first_reel_ms = Math.min(...allEstop) - tClick;
     results.estop_frame_dashboard_ms = fromDash.length ? Math.min(...fromDash) : null;
     results.estop_frame_bridge_ms = fromBridge.length ? Math.min(...fromBridge) : null;
-    check(latency < 100, 'E-STOP: all 16 reels in ESTOP within 100 ms of the click', `${latency.toFixed(1)} ms (first e-stop frame: dashboard ${results.estop_frame_dashboard_ms?.toFixed(1)} ms, bridge ${results.estop_frame_bridge_ms?.toFixed(1)} ms)`);
+    check(latency < 100, 'E-STOP: all 16 reels in ESTOP within 100 ms of the click', `${latency.toFixed(1)} ms (click to the dashboard's handler ${results.estop_click_to_handler_ms?.toFixed(1)} ms; first e-stop frame: dashboard ${results.estop_frame_dashboard_ms?.toFixed(1)} ms, bridge ${results.estop_frame_bridge_ms?.toFixed(1)} ms)`);
     const pageShows = await waitFor(() => page.evaluate(() => document.querySelectorAll('.reel.state-ESTOP').length === 16), 3000);
     check(pageShows, 'the page shows all 16 reels in ESTOP');
     const hsE = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ESTOP')), 3000);

@@ -5,6 +5,7 @@
 // over Server-Sent Events and takes commands. E-stop needs no login and also goes out as the
 // CAN e-stop broadcast on every --can port; arming commands need the operator token and are
 // signed here with the authority code the bridge verifies.
+#include <sched.h>
 #include <sys/random.h>
 
 #include <atomic>
@@ -74,6 +75,7 @@ struct Options {
   std::vector<std::string> can;
   std::string web_dir{CDLI_DASHBOARD_WEB_DIR};
   double rate_hz{25.0};
+  int fifo{10};
 };
 
 int usage(const char* why) {
@@ -88,7 +90,9 @@ int usage(const char* why) {
                "                  default $HOME/.config/cdli/operator.token)\n"
                "  --can SPEC      a CAN port to the machine (udp:239.255.0.1:47300, socketcan:can0), up to 4:\n"
                "                  the e-stop button also sends the CAN e-stop broadcast there itself\n"
-               "  --rate-hz HZ    state push rate over Server-Sent Events, 20..30 (default 25)\n",
+               "  --rate-hz HZ    state push rate over Server-Sent Events, 20..30 (default 25)\n"
+               "  --fifo PRIO     SCHED_FIFO priority of the whole process when permitted (default 10, 0: off),\n"
+               "                  below the reels and the bridge, above builds and browsers: the e-stop path\n",
                why);
   return 2;
 }
@@ -226,6 +230,9 @@ int main(int argc, char** argv) {
       opt.can.emplace_back(argv[++i]);
     } else if (a == "--web" && v) {
       opt.web_dir = argv[++i];
+    } else if (a == "--fifo" && v) {
+      opt.fifo = std::atoi(argv[++i]);
+      if (opt.fifo < 0 || opt.fifo > 49) return usage("--fifo must be 0..49 (the reels run at 50)");
     } else if (a == "--rate-hz" && v) {
       opt.rate_hz = std::atof(argv[++i]);
       if (!(opt.rate_hz >= 20.0 && opt.rate_hz <= 30.0)) return usage("--rate-hz must be 20..30");
@@ -235,13 +242,17 @@ int main(int argc, char** argv) {
   }
   if (opt.token_path.empty()) return usage("no --token FILE and no $HOME for the default");
 
-  dds::Token token{};
-  bool created = false;
-  const std::string te = dds::load_or_create_token(opt.token_path, token, created);
-  if (!te.empty()) {
-    std::fprintf(stderr, "cdli-dashboard: operator token %s: %s\n", opt.token_path.c_str(), te.c_str());
-    return 1;
+  // The e-stop path must not wait behind a compiler or a browser on the same machine: the whole
+  // process (every thread it starts inherits the policy) runs SCHED_FIFO when permitted. It
+  // sleeps or blocks on sockets in every loop, so it never holds a CPU.
+  bool fifo = false;
+  if (opt.fifo > 0) {
+    sched_param sp{};
+    sp.sched_priority = opt.fifo;
+    fifo = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
+    if (!fifo) std::fprintf(stderr, "cdli-dashboard: SCHED_FIFO not permitted, running at the normal priority\n");
   }
+  // The exposure rule first: a refused start leaves no token file behind.
   dashboard::BindPolicy bp;
   bp.address = opt.bind;
   bp.allow_remote = opt.allow_remote;
@@ -249,6 +260,13 @@ int main(int argc, char** argv) {
   const std::string be = dashboard::check_bind(bp);
   if (!be.empty()) {
     std::fprintf(stderr, "cdli-dashboard: %s\n", be.c_str());
+    return 1;
+  }
+  dds::Token token{};
+  bool created = false;
+  const std::string te = dds::load_or_create_token(opt.token_path, token, created);
+  if (!te.empty()) {
+    std::fprintf(stderr, "cdli-dashboard: operator token %s: %s\n", opt.token_path.c_str(), te.c_str());
     return 1;
   }
   if (created) {
@@ -381,6 +399,7 @@ int main(int argc, char** argv) {
   };
   // E-stop: CAN first (does not depend on the bridge), then the Command; never waits.
   auto do_estop = [&](httplib::Response& res) {
+    const std::int64_t t_in_ns = realtime_ns();
     const int frames = can_estop.trigger();
     cdli_msg_Command c{};
     c.op = static_cast<std::uint8_t>(dds::CommandOp::kEStop);
@@ -396,8 +415,10 @@ int main(int argc, char** argv) {
     }
     publish_estop_event(frames > 0 ? "DDS and CAN" : "DDS");
     res.status = 200;
+    // The handler's arrival time (Unix ms) lets a client see where a slow stop lost its time.
     res.set_content("{\"ok\":true,\"op\":\"estop\",\"dds\":" + std::string(dds_ok ? "true" : "false") +
-                        ",\"can_frames\":" + std::to_string(frames) + "}",
+                        ",\"can_frames\":" + std::to_string(frames) +
+                        ",\"handled_unix_ms\":" + std::to_string(static_cast<double>(t_in_ns) * 1e-6) + "}",
                     "application/json");
   };
 
@@ -510,8 +531,8 @@ int main(int argc, char** argv) {
     dds_thread.join();
     return 1;
   }
-  std::printf("cdli-dashboard: http://%s:%d/ (partition %s%s)\n", opt.bind.c_str(), port, node.partition().c_str(),
-              can_estop.enabled() ? ", CAN e-stop on" : "");
+  std::printf("cdli-dashboard: http://%s:%d/ (partition %s%s%s)\n", opt.bind.c_str(), port, node.partition().c_str(),
+              can_estop.enabled() ? ", CAN e-stop on" : "", fifo ? ", SCHED_FIFO" : "");
   std::fflush(stdout);
   std::thread watcher([&] {
     while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -247,6 +247,7 @@ async function estop() {
   try {
     const res = await fetch('/api/estop', { method: 'POST', keepalive: true });
     const j = await res.json();
+    window.cdliStats.estopHandledMs = j.handled_unix_ms;
     showResult(res.ok, `E-STOP sent (DDS ${j.dds ? 'ok' : 'FAILED'}, CAN frames ${j.can_frames})`);
   } catch (e) {
     showResult(false, 'E-STOP: dashboard unreachable: use the hardwired stop');
