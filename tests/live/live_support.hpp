@@ -76,7 +76,8 @@ class Launch {
                                   "--domain",
                                   std::to_string(domain_),
                                   "--status-every-s",
-                                  "0"};
+                                  "0",
+                                  "--no-dashboard"};
     args.insert(args.end(), extra.begin(), extra.end());
     std::string cmd;
     std::vector<char*> argv;

@@ -5,7 +5,8 @@
 //               [--domain N] [--reel-watchdog-ms MS] [--no-sim]
 // --no-sim: the reels run their built-in single-reel plants (far ends fixed: the platforms are
 // held where they are) and the bridge runs without F/T and IMU (--no-sensors).
-//               [--no-auto-arm | --arm-only] [--no-restart] [--dashboard PATH] [--status-every-s S]
+//               [--no-auto-arm | --arm-only] [--no-restart] [--dashboard PATH | --no-dashboard]
+//               [--dashboard-port N] [--status-every-s S]
 //               [--sim-arg ARG]... [--bridge-arg ARG]...
 // Order: the reels' parameter files (provisioned for this machine), cdli-sim (ready: its HIL
 // region exists), 16 cdli-reel on the HIL slots (ready: each has booted), cdli-vem (ready: its
@@ -67,12 +68,12 @@ pid_t g_pgid = 0;
 
 int usage(const char* why) {
   if (why != nullptr) std::fprintf(stderr, "cdli-launch: %s\n", why);
-  std::fprintf(
-      stderr,
-      "usage: cdli-launch [--run-dir DIR] [--udp-base PORT] [--hil INSTANCE] [--duration-s S] [--grace-s S]\n"
-      "                   [--scene FILE] [--gait FILE | --gait-speed V] [--fixture hold|active] [--no-vem]\n"
-      "                   [--no-auto-arm | --arm-only] [--no-restart] [--dashboard PATH] [--status-every-s S]\n"
-      "                   [--sim-arg ARG]... [--bridge-arg ARG]...\n");
+  std::fprintf(stderr,
+               "usage: cdli-launch [--run-dir DIR] [--udp-base PORT] [--hil INSTANCE] [--duration-s S] [--grace-s S]\n"
+               "                   [--scene FILE] [--gait FILE | --gait-speed V] [--fixture hold|active] [--no-vem]\n"
+               "                   [--no-auto-arm | --arm-only] [--no-restart] [--dashboard PATH | --no-dashboard]\n"
+               "                   [--dashboard-port N] [--status-every-s S]\n"
+               "                   [--sim-arg ARG]... [--bridge-arg ARG]...\n");
   return 2;
 }
 
@@ -192,6 +193,7 @@ int main(int argc, char** argv) {
   int domain = 1 + static_cast<int>(getpid() % 200);
   std::string reel_watchdog_ms = "100";
   std::string dashboard = CDLI_DASHBOARD_BIN;
+  std::string dashboard_port = "8080";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
@@ -241,6 +243,10 @@ int main(int argc, char** argv) {
       restart = false;
     } else if (a == "--dashboard" && has) {
       dashboard = argv[++i];
+    } else if (a == "--no-dashboard") {
+      dashboard.clear();
+    } else if (a == "--dashboard-port" && has) {
+      dashboard_port = argv[++i];
     } else if (a == "--sim-arg" && has) {
       sim_extra.emplace_back(argv[++i]);
     } else if (a == "--bridge-arg" && has) {
@@ -356,7 +362,10 @@ int main(int argc, char** argv) {
   if (!dashboard.empty() && access(dashboard.c_str(), X_OK) == 0) {
     Child d;
     d.name = "cdli-dashboard";
-    d.args = {dashboard};
+    // On the run's domain, with the run's operator token and the four buses (its e-stop also
+    // goes out as the CAN broadcast).
+    d.args = {dashboard, "--domain", std::to_string(domain), "--token", token_path, "--port", dashboard_port};
+    for (const std::string& b : bus) d.args.insert(d.args.end(), {"--can", b});
     d.log = run_dir + "/dashboard.log";
     d.essential_stop_first = true;
     kids.push_back(d);
@@ -535,6 +544,8 @@ int main(int argc, char** argv) {
     std::printf("cdli-launch: %s\n", armed ? "bridge ARMED by the launcher (--arm-only)" : "could not arm the bridge");
     std::fflush(stdout);
   }
+  bool url_printed = true;
+  for (const Child& c : kids) url_printed = url_printed && c.name != "cdli-dashboard";
   LogTail bridge_tail;
   bridge_tail.path = run_dir + "/bridge.log";
   std::string bridge_state = "-";
@@ -560,6 +571,20 @@ int main(int argc, char** argv) {
         bridge_state = rest;
       }
     });
+    if (!url_printed) {
+      for (const Child& c : kids) {
+        if (c.name != "cdli-dashboard") continue;
+        std::ifstream f(c.log);
+        std::string line;
+        while (std::getline(f, line)) {
+          const std::size_t at = line.find("http://");
+          if (at == std::string::npos) continue;
+          std::printf("%scdli-launch: dashboard %s\n", tty ? "\n" : "", line.substr(at).c_str());
+          url_printed = true;
+          break;
+        }
+      }
+    }
     if (status_every_s > 0.0 && Clock::now() >= next_status) {
       next_status = Clock::now() + std::chrono::milliseconds(static_cast<long>(status_every_s * 1000.0));
       int reels = 0;

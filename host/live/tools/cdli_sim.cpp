@@ -278,7 +278,7 @@ int main(int argc, char** argv) {
         } else if (!sim->submit(c)) {
           std::printf("cdli-sim: command refused: the queue is full: %s\n", line.c_str());
         } else {
-          std::printf("cdli-sim: command ok: %s (t=%.3f s)\n", line.c_str(),
+          std::printf("cdli-sim: command ok: %s (t=%.6f s)\n", line.c_str(),
                       static_cast<double>(cdli::rt::mono_ns()) * 1e-9);
         }
         std::fflush(stdout);
