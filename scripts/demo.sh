@@ -22,6 +22,18 @@ if [ -x "$dir/host/sil/cdli-sil" ] && [ -f "$gait" ]; then
   echo
 fi
 
+# The live system (docs/live.md): cdli-sim, 16 cdli-reel, cdli-vem and cdli-bridge as processes on
+# the UDP buses and DDS, with the real gait, for a bounded time; its report and every log in one
+# directory. (With the host controller of this commit the platforms do not stay ACTIVE: the
+# report says how far it got.)
+if [ -x "$dir/host/live/cdli-launch" ] && [ -f "$gait" ]; then
+  echo "== the live system: 30 s of the real gait over the demo scene, as separate processes"
+  "$dir/host/live/cdli-launch" --run-dir "$out/live" --duration-s 30 --status-every-s 5 \
+    --scene "$scene" --gait "$gait" || echo "demo: the live run failed (logs in $out/live)"
+  echo "demo: the live run's report is $out/live/summary.json (every process's log beside it)"
+  echo
+fi
+
 echo "== the CAN FD message set (common/include/cdli/protocol/messages.def.hpp)"
 "$tool" table
 

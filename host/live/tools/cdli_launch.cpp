@@ -550,6 +550,7 @@ int main(int argc, char** argv) {
   bridge_tail.path = run_dir + "/bridge.log";
   std::string bridge_state = "-";
   std::uint64_t hazard_lines = 0;
+  std::vector<std::string> hazards;
   double active_since = -1.0;
   double active_total_s = 0.0;
   const bool tty = isatty(1) != 0;
@@ -563,6 +564,7 @@ int main(int argc, char** argv) {
       const std::string rest = line.substr(p.size());
       if (rest.rfind("platform ", 0) == 0 && rest.find("hazards") != std::string::npos) {
         ++hazard_lines;
+        if (hazards.size() < 256U) hazards.push_back(std::to_string(since()) + " s: " + line);
         std::printf("%scdli-launch: %.3f s: %s\n", tty ? "\n" : "", since(), line.c_str());
       } else if (rest.find(' ') == std::string::npos) {
         if (rest == "ACTIVE") active_since = since();
@@ -609,9 +611,11 @@ int main(int argc, char** argv) {
   if (bridge_state == "ACTIVE" && active_since >= 0.0) active_total_s += since() - active_since;
   const double ran_s = since();
   teardown(g_stop != 0 ? "signal" : "duration reached");
+  std::string bridge_stats;
   bridge_tail.each([&](const std::string& line) {
-    if (line.find("cycles,") != std::string::npos) std::printf("cdli-launch: %s\n", line.c_str());
+    if (line.find("cycles,") != std::string::npos) bridge_stats = line;
   });
+  if (!bridge_stats.empty()) std::printf("cdli-launch: %s\n", bridge_stats.c_str());
   for (const Child& c : kids) {
     if (c.restarts > 0) std::printf("cdli-launch: %s restarted %d times\n", c.name.c_str(), c.restarts);
   }
@@ -619,5 +623,39 @@ int main(int argc, char** argv) {
       "cdli-launch: ran %.1f s, bridge ACTIVE %.1f s, %llu hazard events (%.2f per hour of ACTIVE), logs in %s\n",
       ran_s, active_total_s, static_cast<unsigned long long>(hazard_lines),
       active_total_s > 0.0 ? static_cast<double>(hazard_lines) * 3600.0 / active_total_s : 0.0, run_dir.c_str());
+  // The run's report: what happened and the live timing figures each process printed at its end.
+  auto last_line_with = [](const std::string& path, const std::string& text) {
+    std::ifstream f(path);
+    std::string line;
+    std::string found;
+    while (std::getline(f, line)) {
+      if (line.find(text) != std::string::npos) found = line;
+    }
+    return found;
+  };
+  auto js = [](const std::string& v) {
+    std::string o = "\"";
+    for (const char ch : v) {
+      if (ch == '"' || ch == '\\') o += '\\';
+      if (static_cast<unsigned char>(ch) >= 0x20U) o += ch;
+    }
+    return o + "\"";
+  };
+  std::ofstream rep(run_dir + "/summary.json");
+  rep << "{\n  \"ran_s\": " << ran_s << ",\n  \"bridge_active_s\": " << active_total_s
+      << ",\n  \"bridge_final_state\": " << js(bridge_state) << ",\n  \"hazard_events\": " << hazard_lines
+      << ",\n  \"hazards\": [";
+  for (std::size_t i = 0; i < hazards.size(); ++i) rep << (i == 0U ? "" : ", ") << js(hazards[i]);
+  rep << "],\n  \"processes\": [";
+  bool first = true;
+  for (const Child& c : kids) {
+    rep << (first ? "" : ", ") << "{\"name\": " << js(c.name) << ", \"restarts\": " << c.restarts
+        << ", \"end\": " << js(c.death) << "}";
+    first = false;
+  }
+  rep << "],\n  \"timing\": {\"bridge\": " << js(bridge_stats)
+      << ", \"sim\": " << js(last_line_with(run_dir + "/sim.log", "ticks of"))
+      << ", \"vem\": " << js(last_line_with(run_dir + "/vem.log", "contact sets written")) << "}\n}\n";
+  std::printf("cdli-launch: report %s/summary.json\n", run_dir.c_str());
   return 0;
 }
