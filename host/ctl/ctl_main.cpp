@@ -259,14 +259,20 @@ int run(int argc, char** argv) {
     } else if (a == "--machine" && v) {
       machine = argv[++i];
     } else if (a == "--domain" && v) {
-      domain = static_cast<std::uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+      char* end = nullptr;
+      const unsigned long d = std::strtoul(argv[++i], &end, 10);
+      if (end == argv[i] || *end != '\0' || d > 230UL) return usage("--domain must be 0..230");
+      domain = static_cast<std::uint32_t>(d);
     } else if (a == "--token" && v) {
       token_path = argv[++i];
     } else if (a == "--timeout-s" && v) {
       timeout_s = std::atof(argv[++i]);
       if (!(timeout_s > 0.0 && timeout_s <= 600.0)) return usage("--timeout-s must be in (0, 600]");
     } else if (a == "--count" && v) {
-      count = std::atoi(argv[++i]);
+      char* end = nullptr;
+      const long c = std::strtol(argv[++i], &end, 10);
+      if (end == argv[i] || *end != '\0' || c < 1 || c > 1000000) return usage("--count must be a positive integer");
+      count = static_cast<int>(c);
     } else if (a == "--arm-only") {
       arm_only = true;
     } else if (a == "-h" || a == "--help") {

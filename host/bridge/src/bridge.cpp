@@ -103,18 +103,6 @@ std::string Bridge::open(const BridgeOptions& opt) {
       const bool sub = topic == dds::Topic::kCommand;
       if ((sub ? node_->reader(topic) : node_->writer(topic)) <= 0) return node_->error();
     }
-    // The parameter service's own ports: heartbeats (the reels' epochs) and parameter replies
-    // only. A backend that allows one port per bus (mem:) leaves the service unavailable.
-    for (std::size_t b = 0; b < 4 && param_error_.empty(); ++b) {
-      can::OpenResult r = can::open_port(opt.buses[b]);
-      if (!r.port) {
-        param_error_ = "parameter service unavailable: bus " + std::to_string(b) + ": " + r.error;
-        break;
-      }
-      const std::array<can::Filter, 2> f{can::Filter{0x600U, 0x7F8U}, can::Filter{0x720U, 0x7F8U}};
-      (void)r.port->set_filters(f.data(), f.size());
-      param_ports_[b] = std::move(r.port);
-    }
     if (!opt.token_path.empty()) {
       dds::Token tok{};
       bool created = false;
@@ -375,10 +363,6 @@ bool Bridge::param_request(const cdli_msg_Command& c, cdli_msg_CommandReply& rep
     return false;
   }
   const std::uint8_t bus = static_cast<std::uint8_t>(c.platform * 2U + c.node / 4U);
-  if (!param_ports_[bus]) {
-    (void)std::snprintf(rep.text, sizeof(rep.text), "%.90s", param_error_.c_str());
-    return false;
-  }
   const auto op = static_cast<dds::CommandOp>(c.op);
   std::uint16_t id = 0U;
   if (op != dds::CommandOp::kParamSave) {
@@ -397,10 +381,6 @@ bool Bridge::param_request(const cdli_msg_Command& c, cdli_msg_CommandReply& rep
     (void)std::snprintf(rep.text, sizeof(rep.text), "the value must be finite");
     return false;
   }
-  if (!param_resp_[bus][c.node].epoch_known()) {
-    (void)std::snprintf(rep.text, sizeof(rep.text), "no heartbeat from that reel yet");
-    return false;
-  }
   ParamPending* slot = nullptr;
   for (ParamPending& p : param_pending_) {
     if (!p.used) {
@@ -412,28 +392,51 @@ bool Bridge::param_request(const cdli_msg_Command& c, cdli_msg_CommandReply& rep
     (void)std::snprintf(rep.text, sizeof(rep.text), "busy: 8 parameter requests are pending");
     return false;
   }
-  protocol::ParamRequest m{};
-  m.sender = static_cast<std::uint8_t>(protocol::Sender::kBridge);
-  m.op = static_cast<std::uint8_t>(op == dds::CommandOp::kParamGet   ? protocol::ParamOp::kGet
-                                   : op == dds::CommandOp::kParamSet ? protocol::ParamOp::kSet
-                                                                     : protocol::ParamOp::kSave);
-  m.param_id = id;
-  m.value = static_cast<float>(c.value);
-  m.seq = param_seq_[bus][c.node]++;
-  can::Frame f;
-  if (!protocol::encode(m, c.node, epoch_, f).ok() || param_ports_[bus]->send(f) != can::PortStatus::kOk) {
-    (void)std::snprintf(rep.text, sizeof(rep.text), "the parameter request could not be sent");
-    return false;
+  // The bus's parameter port is opened on the first request and closed when idle: every port on
+  // a UDP bus receives all of its frames, a cost the 1 kHz machine should not pay for a service
+  // used now and then. A new port learns the reels' epochs from their heartbeats (10 Hz) first.
+  if (!param_ports_[bus]) {
+    can::OpenResult r = can::open_port(opt_.buses[bus]);
+    if (!r.port) {
+      (void)std::snprintf(rep.text, sizeof(rep.text), "parameter service unavailable: %.60s", r.error.c_str());
+      return false;
+    }
+    const std::array<can::Filter, 2> f{can::Filter{0x600U, 0x7F8U}, can::Filter{0x720U, 0x7F8U}};
+    (void)r.port->set_filters(f.data(), f.size());
+    param_ports_[bus] = std::move(r.port);
+    param_hb_[bus] = {};
+    param_resp_[bus] = {};
   }
-  *slot = ParamPending{true, c.nonce, bus, c.node, m.op, id, rt::mono_ns() + 500'000'000LL};
+  const std::int64_t now = rt::mono_ns();
+  param_last_use_ns_[bus] = now;
+  *slot = ParamPending{};
+  slot->used = true;
+  slot->nonce = c.nonce;
+  slot->bus = bus;
+  slot->node = c.node;
+  slot->op = static_cast<std::uint8_t>(op == dds::CommandOp::kParamGet   ? protocol::ParamOp::kGet
+                                       : op == dds::CommandOp::kParamSet ? protocol::ParamOp::kSet
+                                                                         : protocol::ParamOp::kSave);
+  slot->id = id;
+  slot->value = static_cast<float>(c.value);
+  slot->deadline_ns = now + 700'000'000LL;
   return true;
 }
 
 void Bridge::param_poll(std::int64_t now_ns) {
+  auto reply = [this](const ParamPending& p, bool ok, std::uint16_t code, double value, const char* text) {
+    cdli_msg_CommandReply rep{};
+    rep.nonce = p.nonce;
+    rep.accepted = ok ? 1U : 0U;
+    rep.code = code;
+    rep.value = value;
+    (void)std::snprintf(rep.text, sizeof(rep.text), "%s", text);
+    (void)node_->write(dds::Topic::kCommandReply, &rep);
+  };
   for (std::size_t b = 0; b < 4; ++b) {
     if (!param_ports_[b]) continue;
     can::Frame f;
-    for (int k = 0; k < 64 && param_ports_[b]->receive(f) == can::PortStatus::kOk; ++k) {
+    for (int k = 0; k < 256 && param_ports_[b]->receive(f) == can::PortStatus::kOk; ++k) {
       std::uint8_t node = 0U;
       if (f.id >= 0x600U && f.id < 0x608U) {
         protocol::NodeHeartbeat hb{};
@@ -444,27 +447,44 @@ void Bridge::param_poll(std::int64_t now_ns) {
         protocol::ParamResponse r{};
         if (!protocol::receive(f, param_resp_[b][f.id - 0x720U], param_rx_, r, node)) continue;
         for (ParamPending& p : param_pending_) {
-          if (!p.used || p.bus != b || p.node != node || p.op != r.op || (p.op != 3U && p.id != r.param_id)) continue;
-          cdli_msg_CommandReply rep{};
-          rep.nonce = p.nonce;
-          rep.accepted = r.result == 0U ? 1U : 0U;
-          rep.code = r.result;
-          rep.value = static_cast<double>(r.value);
-          (void)std::snprintf(rep.text, sizeof(rep.text), "%s", param_result_text(r.result));
-          (void)node_->write(dds::Topic::kCommandReply, &rep);
+          if (!p.used || !p.sent || p.bus != b || p.node != node || p.op != r.op ||
+              (p.op != 3U && p.id != r.param_id)) {
+            continue;
+          }
+          reply(p, r.result == 0U, r.result, static_cast<double>(r.value), param_result_text(r.result));
           p.used = false;
+          param_last_use_ns_[b] = now_ns;
           break;
         }
       }
     }
   }
   for (ParamPending& p : param_pending_) {
-    if (!p.used || now_ns < p.deadline_ns) continue;
-    cdli_msg_CommandReply rep{};
-    rep.nonce = p.nonce;
-    (void)std::snprintf(rep.text, sizeof(rep.text), "no answer from the reel within 500 ms");
-    (void)node_->write(dds::Topic::kCommandReply, &rep);
-    p.used = false;
+    if (!p.used) continue;
+    if (!p.sent && param_resp_[p.bus][p.node].epoch_known()) {
+      protocol::ParamRequest m{};
+      m.sender = static_cast<std::uint8_t>(protocol::Sender::kBridge);
+      m.op = p.op;
+      m.param_id = p.id;
+      m.value = p.value;
+      m.seq = param_seq_[p.bus][p.node]++;
+      can::Frame f;
+      if (!protocol::encode(m, p.node, epoch_, f).ok() || param_ports_[p.bus]->send(f) != can::PortStatus::kOk) {
+        reply(p, false, 0U, 0.0, "the parameter request could not be sent");
+        p.used = false;
+        continue;
+      }
+      p.sent = true;
+    }
+    if (now_ns >= p.deadline_ns) {
+      reply(p, false, 0U, 0.0, p.sent ? "no answer from the reel within 700 ms" : "no heartbeat from that reel");
+      p.used = false;
+    }
+  }
+  for (std::size_t b = 0; b < 4; ++b) {
+    bool pending = false;
+    for (const ParamPending& p : param_pending_) pending = pending || (p.used && p.bus == b);
+    if (param_ports_[b] && !pending && now_ns - param_last_use_ns_[b] > 5'000'000'000LL) param_ports_[b].reset();
   }
 }
 

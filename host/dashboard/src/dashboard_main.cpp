@@ -79,21 +79,22 @@ struct Options {
 };
 
 int usage(const char* why) {
-  std::fprintf(stderr,
-               "cdli-dashboard: %s\n"
-               "usage: cdli-dashboard [--bind ADDR] [--port N] [--allow-remote] [--token FILE]\n"
-               "                      [--machine NAME] [--domain N] [--can SPEC]... [--web DIR] [--rate-hz HZ]\n"
-               "  --bind ADDR     listen address (default 127.0.0.1); a non-loopback one needs --allow-remote\n"
-               "                  and --token\n"
-               "  --port N        TCP port (default 8080; 0 picks a free one, printed at start)\n"
-               "  --token FILE    operator token (created 0600 at first start and printed once;\n"
-               "                  default $HOME/.config/cdli/operator.token)\n"
-               "  --can SPEC      a CAN port to the machine (udp:239.255.0.1:47300, socketcan:can0), up to 4:\n"
-               "                  the e-stop button also sends the CAN e-stop broadcast there itself\n"
-               "  --rate-hz HZ    state push rate over Server-Sent Events, 20..30 (default 25)\n"
-               "  --fifo PRIO     SCHED_FIFO priority of the whole process when permitted (default 10, 0: off),\n"
-               "                  below the reels and the bridge, above builds and browsers: the e-stop path\n",
-               why);
+  std::fprintf(
+      stderr,
+      "cdli-dashboard: %s\n"
+      "usage: cdli-dashboard [--bind ADDR] [--port N] [--allow-remote] [--token FILE]\n"
+      "                      [--machine NAME] [--domain N] [--can SPEC]... [--web DIR] [--rate-hz HZ] [--fifo PRIO]\n"
+      "  --bind ADDR     listen address (default 127.0.0.1); a non-loopback one needs --allow-remote\n"
+      "                  and --token\n"
+      "  --port N        TCP port (default 8080; 0 picks a free one, printed at start)\n"
+      "  --token FILE    operator token (created 0600 at first start and printed once;\n"
+      "                  default $HOME/.config/cdli/operator.token)\n"
+      "  --can SPEC      a CAN port to the machine (udp:239.255.0.1:47300, socketcan:can0), up to 4:\n"
+      "                  the e-stop button also sends the CAN e-stop broadcast there itself\n"
+      "  --rate-hz HZ    state push rate over Server-Sent Events, 20..30 (default 25)\n"
+      "  --fifo PRIO     SCHED_FIFO priority of the whole process when permitted (default 10, 0: off),\n"
+      "                  below the reels and the bridge, above builds and browsers: the e-stop path\n",
+      why);
   return 2;
 }
 
@@ -105,9 +106,6 @@ class CanEStop {
     for (const std::string& s : specs) {
       can::OpenResult r = can::open_port(s);
       if (!r.port) return "--can " + s + ": " + r.error;
-      // Nothing to receive: a filter that accepts only the e-stop ID keeps the queue short.
-      const can::Filter f{0x000U, 0x7FFU};
-      (void)r.port->set_filters(&f, 1);
       ports_.push_back(std::move(r.port));
     }
     epoch_ = static_cast<std::uint16_t>((random_u64() & 0xFFFEU) | 1U);
@@ -148,12 +146,9 @@ class CanEStop {
     while (!stop_) {
       (void)cv_.wait_for(lk, std::chrono::milliseconds(50));
       if (stop_) break;
+      // Nothing is read: the kernel drops what the full receive queue cannot take, which costs
+      // less than draining 16 kHz of status frames per bus here.
       if (mono_ns() < repeat_until_ns_) (void)send_locked();
-      can::Frame f;
-      for (auto& p : ports_) {
-        for (int k = 0; k < 64 && p->receive(f) == can::PortStatus::kOk; ++k) {
-        }
-      }
     }
   }
 
@@ -224,17 +219,24 @@ int main(int argc, char** argv) {
     } else if (a == "--machine" && v) {
       opt.machine = argv[++i];
     } else if (a == "--domain" && v) {
-      opt.domain = static_cast<std::uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+      char* end = nullptr;
+      const unsigned long d = std::strtoul(argv[++i], &end, 10);
+      if (end == argv[i] || *end != '\0' || d > 230UL) return usage("--domain must be 0..230");
+      opt.domain = static_cast<std::uint32_t>(d);
     } else if (a == "--can" && v) {
       if (opt.can.size() >= 4U) return usage("at most 4 --can ports");
       opt.can.emplace_back(argv[++i]);
     } else if (a == "--web" && v) {
       opt.web_dir = argv[++i];
     } else if (a == "--fifo" && v) {
-      opt.fifo = std::atoi(argv[++i]);
-      if (opt.fifo < 0 || opt.fifo > 49) return usage("--fifo must be 0..49 (the reels run at 50)");
+      char* end = nullptr;
+      const long f = std::strtol(argv[++i], &end, 10);
+      if (end == argv[i] || *end != '\0' || f < 0 || f > 49) return usage("--fifo must be 0..49 (the reels run at 50)");
+      opt.fifo = static_cast<int>(f);
     } else if (a == "--rate-hz" && v) {
-      opt.rate_hz = std::atof(argv[++i]);
+      char* end = nullptr;
+      opt.rate_hz = std::strtod(argv[++i], &end);
+      if (end == argv[i] || *end != '\0') return usage("--rate-hz must be a number");
       if (!(opt.rate_hz >= 20.0 && opt.rate_hz <= 30.0)) return usage("--rate-hz must be 20..30");
     } else {
       return usage(("unknown option or missing value: " + a).c_str());

@@ -69,6 +69,7 @@ function renderReel(p, r, tauMin, tauMax) {
   d.querySelector('.len').textContent = fmt(r.length_m, 3);
   d.querySelector('.v').textContent = fmt(r.speed_m_s, 3);
   d.querySelector('.fault').textContent = r.fault_names ? `fault: ${r.fault_names}` : '';
+  d.dataset.faults = String(r.faults);
   d.querySelector('.age').textContent = r.age_cycles;
   d.querySelector('.rej').textContent = r.rx_rejects;
   d.title = `fw ${r.fw_version.toString(16)} config ${r.config_hash.toString(16)}`;

@@ -83,18 +83,21 @@ class Bridge {
   void rt_loop();
   void dds_loop();
   // Parameter service (kParamGet/kParamSet/kParamSave): the DDS thread forwards each to the
-  // reel's parameter service over CAN on ports of its own (one more socket per bus, so the
-  // real-time thread's ReelLinks never see these frames), and replies when the reel answers.
+  // reel's parameter service over CAN on ports of its own (one more socket per bus, opened on
+  // demand and closed when idle, so that the real-time thread's ReelLinks never see these
+  // frames), and replies when the reel answers.
   // False: `rep` holds the immediate refusal; true: the reply follows from param_poll().
   bool param_request(const cdli_msg_Command& c, cdli_msg_CommandReply& rep);
   void param_poll(std::int64_t now_ns);
   struct ParamPending {
     bool used{false};
+    bool sent{false};  // false: waiting for the reel's epoch on a newly opened port
     std::uint64_t nonce{0};
     std::uint8_t bus{0};
     std::uint8_t node{0};
     std::uint8_t op{0};
     std::uint16_t id{0};
+    float value{0.0F};
     std::int64_t deadline_ns{0};
   };
 
@@ -121,7 +124,7 @@ class Bridge {
   rt::SpscQueue<ReelSnapshot, 8> pub_reels_{};
 
   std::array<std::unique_ptr<can::CanPort>, 4> param_ports_{};
-  std::string param_error_;
+  std::array<std::int64_t, 4> param_last_use_ns_{};
   std::array<std::array<protocol::E2eStream, 8>, 4> param_hb_{};
   std::array<std::array<protocol::E2eStream, 8>, 4> param_resp_{};
   std::array<std::array<std::uint8_t, 8>, 4> param_seq_{};
