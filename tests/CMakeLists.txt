@@ -35,7 +35,7 @@ if(TARGET cdli_vem AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vem/CMakeLists.txt)
   add_subdirectory(vem)
 endif()
 
-# The live system's processes and faults (issue 8), release builds only.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/live/CMakeLists.txt AND TARGET cdli-launch)
+# The live system's processes and faults (issue 8); the process tests release builds only.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/live/CMakeLists.txt AND TARGET cdli_live)
   add_subdirectory(live)
 endif()

@@ -1,6 +1,15 @@
 # SPDX-License-Identifier: Apache-2.0
 # The live system's tests (issue 8 sections 4 and 7): 19 real-time processes per scenario on 2
 # cores cannot keep their periods under the sanitizers, so, as tests/bridge, release builds only.
+# cdli-sim's real-time core without processes: fast, and under the sanitizers too.
+if(TARGET cdli_live)
+  add_executable(test_live_sim test_live_sim.cpp)
+  target_link_libraries(test_live_sim PRIVATE cdli_live GTest::gtest_main)
+  target_include_directories(test_live_sim PRIVATE ${CMAKE_SOURCE_DIR}/boards/linux)
+  cdli_host(test_live_sim)
+  gtest_discover_tests(test_live_sim TEST_PREFIX "live." PROPERTIES TIMEOUT 60)
+endif()
+
 if(CDLI_SANITIZE OR NOT TARGET cdli-launch)
   return()
 endif()

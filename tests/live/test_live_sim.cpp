@@ -1,0 +1,192 @@
+// SPDX-License-Identifier: Apache-2.0
+// cdli-sim's real-time core without processes (also under the sanitizers): the HIL region it
+// creates, the run-time commands reaching the slots, the dead-board rule. The oracle for the
+// slot contents is an independent sim::MachinePlant built from the same machine file (its encoder
+// counts are exact, its ADC rails are the plant's own constants); time is given to tick(), so the
+// stale-board rule is tested on a synthetic clock.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <string>
+
+#include "cdli/live/live_sim.hpp"
+#include "cdli/mechanics/geometry.hpp"
+#include "cdli/sim/machine_plant.hpp"
+#include "reel/hil_slot.hpp"
+
+using namespace cdli;
+
+namespace {
+
+struct Region {
+  board::HilRegion* r{nullptr};
+  explicit Region(const std::string& name) {
+    const int fd = ::shm_open(name.c_str(), O_RDWR, 0);
+    if (fd < 0) return;
+    void* p = ::mmap(nullptr, sizeof(board::HilRegion), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    (void)::close(fd);
+    if (p != MAP_FAILED) r = static_cast<board::HilRegion*>(p);
+  }
+  ~Region() {
+    if (r != nullptr) (void)::munmap(r, sizeof(board::HilRegion));
+  }
+  Region(const Region&) = delete;
+  Region& operator=(const Region&) = delete;
+  board::HilSensors sensors(int i) const {
+    board::HilSensors s{};
+    EXPECT_TRUE(board::seqlock_read(r->slot[i].sensors_seq, r->slot[i].sensors, s));
+    return s;
+  }
+  void act(int i, const board::HilActuators& a) {
+    board::seqlock_write(r->slot[i].actuators_seq, r->slot[i].actuators, a);
+  }
+};
+
+std::unique_ptr<live::LiveSim> make(const std::string& tag) {
+  live::LiveSimConfig cfg;
+  cfg.hil_instance = "unit" + std::to_string(getpid()) + tag;
+  for (int b = 0; b < 4; ++b) cfg.buses[static_cast<std::size_t>(b)] = "mem:livesim" + tag + std::to_string(b);
+  cfg.fixture = live::FixtureMode::kHold;
+  std::string err;
+  auto s = live::LiveSim::create(cfg, err);
+  EXPECT_EQ(err, "");
+  return s;
+}
+
+live::SimCommand cmd(const std::string& line) {
+  live::SimCommand c;
+  EXPECT_EQ(live::parse_command(line, c), "") << line;
+  return c;
+}
+
+constexpr std::int64_t kTick_ns = 200'000;
+
+}  // namespace
+
+TEST(LiveSimCore, TheHilRegionHoldsHomedEncodersAndValidSensorsBeforeTheFirstTick) {
+  auto sim = make("a");
+  ASSERT_TRUE(sim);
+  Region reg(sim->shm_name());
+  ASSERT_NE(reg.r, nullptr);
+  EXPECT_EQ(reg.r->magic, board::kHilMagic);
+  EXPECT_EQ(reg.r->version, board::kHilVersion);
+  EXPECT_EQ(reg.r->slots, board::kHilSlots);
+  // The oracle: a plant of its own at the same home pose counts the same (exact, no noise).
+  mech::Machine m;
+  ASSERT_EQ(mech::load_machine_file(mech::default_config_path(), m), "");
+  sim::MachinePlant oracle(m, sim::PlantOptions{});
+  for (int r = 0; r < 16; ++r) {
+    const board::HilSensors s = reg.sensors(r);
+    EXPECT_EQ(s.encoder_count, oracle.reel(r / 8, r % 8).encoder_count()) << "slot " << r;
+    EXPECT_EQ(s.encoder_ok, 1U);
+    EXPECT_EQ(s.estop, 0U);
+    EXPECT_GT(s.adc_counts, 0U);
+    EXPECT_LT(s.adc_counts, oracle.reel(r / 8, r % 8).params().adc_max_counts);
+  }
+}
+
+TEST(LiveSimCore, ParseCommand_RefusesUnknownUnsupportedAndBadSpecsNamingThePart) {
+  live::SimCommand c;
+  EXPECT_EQ(live::parse_command("clear\n", c), "");
+  EXPECT_EQ(c.kind, live::SimCommand::Kind::kClearFaults);
+  EXPECT_EQ(live::parse_command("  estop-release", c), "");
+  EXPECT_EQ(c.kind, live::SimCommand::Kind::kEStopRelease);
+  EXPECT_EQ(live::parse_command("fault adc-stuck@2.5,reel=3,dur_s=1", c), "");
+  EXPECT_EQ(c.fault.kind, sil::FaultKind::kAdcStuck);
+  EXPECT_DOUBLE_EQ(c.fault.t_s, 2.5);
+  EXPECT_NE(live::parse_command("fault cable-cut@0,reel=16", c).find("reel must be 0..15"), std::string::npos);
+  EXPECT_NE(live::parse_command("fault reel-silent@0,reel=1", c).find("kill -STOP"), std::string::npos);
+  EXPECT_NE(live::parse_command("fault can-drop@0,bus=1,rate=0.5", c).find("not injectable"), std::string::npos);
+  EXPECT_NE(live::parse_command("fault vem-silent@0", c).find("cdli-vem"), std::string::npos);
+  EXPECT_NE(live::parse_command("launch-missiles", c).find("unknown command"), std::string::npos);
+}
+
+TEST(LiveSimCore, CommandsReachTheSlots_RailEncoderLossEStopAndClear) {
+  auto sim = make("b");
+  ASSERT_TRUE(sim);
+  Region reg(sim->shm_name());
+  ASSERT_NE(reg.r, nullptr);
+  std::int64_t t = 1'000'000'000;
+  const std::uint16_t max_counts = plant::ReelPlantParams{}.adc_max_counts;  // the plant rail
+  // GIVEN a rail on reel 3, a lost encoder on reel 5, the e-stop chain open.
+  ASSERT_TRUE(sim->submit(cmd("fault adc-rail-high@0,reel=3")));
+  ASSERT_TRUE(sim->submit(cmd("fault encoder-loss@0,reel=5")));
+  ASSERT_TRUE(sim->submit(cmd("estop")));
+  sim->tick(t += kTick_ns, 0);
+  EXPECT_EQ(reg.sensors(3).adc_counts, max_counts);
+  EXPECT_NE(reg.sensors(2).adc_counts, max_counts);
+  EXPECT_EQ(reg.sensors(5).encoder_ok, 0U);
+  EXPECT_EQ(reg.sensors(4).encoder_ok, 1U);
+  for (int r = 0; r < 16; ++r) EXPECT_EQ(reg.sensors(r).estop, 1U);
+  live::SimStatus st;
+  ASSERT_TRUE(sim->status(st));
+  EXPECT_EQ(st.active_faults, 2U);
+  // WHEN cleared THEN the sensors read the plant again.
+  ASSERT_TRUE(sim->submit(cmd("clear")));
+  ASSERT_TRUE(sim->submit(cmd("estop-release")));
+  sim->tick(t += kTick_ns, 0);
+  EXPECT_NE(reg.sensors(3).adc_counts, max_counts);
+  EXPECT_EQ(reg.sensors(5).encoder_ok, 1U);
+  EXPECT_EQ(reg.sensors(0).estop, 0U);
+  ASSERT_TRUE(sim->status(st));
+  EXPECT_EQ(st.active_faults, 0U);
+  EXPECT_EQ(st.commands_applied, 5U);
+}
+
+TEST(LiveSimCore, ADeadBoardIsBrakedWithoutCurrentAndALiveOneDrivesItsMotor) {
+  auto sim = make("c");
+  ASSERT_TRUE(sim);
+  Region reg(sim->shm_name());
+  ASSERT_NE(reg.r, nullptr);
+  std::int64_t t = 1'000'000'000;
+  board::HilActuators a{};
+  a.enable = 1U;
+  a.brake = 0U;
+  a.current_cmd_A = 2.0F;
+  // GIVEN reel 0's board ticking every millisecond with 2 A commanded THEN the driver follows
+  // (the plant's current loop, its measured current in the slot).
+  for (int ms = 0; ms < 20; ++ms) {
+    a.tick = static_cast<std::uint32_t>(ms + 1);
+    reg.act(0, a);
+    for (int k = 0; k < 5; ++k) sim->tick(t += kTick_ns, 0);
+  }
+  live::SimStatus st;
+  ASSERT_TRUE(sim->status(st));
+  EXPECT_EQ(st.dead_reels & 1U, 0U);
+  EXPECT_EQ(st.silent_slots & 1U, 0U);
+  EXPECT_EQ(st.silent_slots & 2U, 2U) << "slot 1 was never written";
+  EXPECT_NEAR(reg.sensors(0).measured_current_A, 2.0F, 0.2F);
+  // WHEN its tick stops (the board hangs) for more than 5 ms of wall clock THEN no current: the
+  // driver's enable dropped, and the slot is reported dead.
+  for (int k = 0; k < 60; ++k) sim->tick(t += kTick_ns, 0);
+  ASSERT_TRUE(sim->status(st));
+  EXPECT_EQ(st.dead_reels & 1U, 1U);
+  EXPECT_NEAR(reg.sensors(0).measured_current_A, 0.0F, 0.05F);
+  // WHEN it ticks again THEN it drives again.
+  for (int ms = 0; ms < 20; ++ms) {
+    a.tick = static_cast<std::uint32_t>(100 + ms);
+    reg.act(0, a);
+    for (int k = 0; k < 5; ++k) sim->tick(t += kTick_ns, 0);
+  }
+  ASSERT_TRUE(sim->status(st));
+  EXPECT_EQ(st.dead_reels & 1U, 0U);
+  EXPECT_NEAR(reg.sensors(0).measured_current_A, 2.0F, 0.2F);
+}
+
+TEST(LiveSimCore, BadConfigurationIsAClearErrorNotACrash) {
+  live::LiveSimConfig cfg;
+  cfg.hil_instance = "unitbad" + std::to_string(getpid());
+  std::string err;
+  EXPECT_EQ(live::LiveSim::create(cfg, err), nullptr);
+  EXPECT_NE(err.find("bus 0 is not set"), std::string::npos) << err;
+  for (int b = 0; b < 4; ++b) cfg.buses[static_cast<std::size_t>(b)] = "mem:livesimbad" + std::to_string(b);
+  cfg.tick_us = 300;
+  EXPECT_EQ(live::LiveSim::create(cfg, err), nullptr);
+  EXPECT_NE(err.find("--tick-us"), std::string::npos) << err;
+  cfg.tick_us = 200;
+  cfg.machine_file = "/nonexistent/cdli.yaml";
+  EXPECT_EQ(live::LiveSim::create(cfg, err), nullptr);
+  EXPECT_NE(err.find("/nonexistent/cdli.yaml"), std::string::npos) << err;
+}
