@@ -73,6 +73,8 @@ function start(name, args, opts = {}) {
 async function waitFor(pred, timeoutMs, stepMs = 50) {
   const end = Date.now() + timeoutMs;
   for (;;) {
+    // A first attempt on a machine that faulted on its own stops at once (the rerun needs the time).
+    if (ATTEMPT === 1 && !injected && machineTrouble.length > 0) throw new Error(`machine trouble: ${machineTrouble[0]}`);
     const v = await pred();
     if (v) return v;
     if (Date.now() > end) return null;
@@ -284,11 +286,22 @@ async function main() {
     await page.fill('#token', token);
     await page.click('#btn-enable');
     const reelsNow = () => Object.entries(reelState).map(([k, v]) => `${k}:${v[v.length - 1].state}/0x${v[v.length - 1].faults.toString(16)}`).join(' ');
-    const armed = await waitFor(async () => (await hostStates()).every((x) => x.endsWith('ARMED')), 15000, 100);
+    const stoppedOnItsOwn = async (hs) => {
+      if (hs.some((x) => x.endsWith('SAFE_STOP'))) machineTrouble.push(`host SAFE_STOP before any injection: ${(await page.textContent('#events')).slice(0, 200)}`);
+    };
+    const armed = await waitFor(async () => {
+      const hs = await hostStates();
+      await stoppedOnItsOwn(hs);
+      return hs.every((x) => x.endsWith('ARMED'));
+    }, 15000, 100);
     must(armed, 'Enable with the token arms both platforms',
       `${await page.textContent('#cmd-result')} ${(await hostStates()).join(' ')}; reels ${reelsNow()}; events: ${(await page.textContent('#events')).slice(0, 300)}`);
     await page.click('#btn-activate');
-    const active = await waitFor(async () => (await hostStates()).every((x) => x.endsWith('ACTIVE')), 10000, 100);
+    const active = await waitFor(async () => {
+      const hs = await hostStates();
+      await stoppedOnItsOwn(hs);
+      return hs.every((x) => x.endsWith('ACTIVE'));
+    }, 10000, 100);
     must(active, 'Activate with the token brings both platforms to ACTIVE',
       `${(await hostStates()).join(' ')}; reels ${reelsNow()}; events: ${(await page.textContent('#events')).slice(0, 300)}`);
 
