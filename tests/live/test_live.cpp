@@ -148,11 +148,13 @@ TEST(LiveSim, FaultsInjectedThroughTheCommandFifoAreDetectedByThatReelsFirmware)
       "[ live ] FIFO read %.1f ms after the write; reel FAULT on the bus %.1f ms (adc-rail-high), %.1f ms "
       "(encoder-loss) after it\n",
       fifo_ms, rail_ms, enc_ms);
-  // A rail or a lost encoder latches within a few reel periods (SIL: 1-2 ms); the bound leaves
-  // room for the bus listener of a loaded machine. The FIFO's own delay is the soft side's and
-  // only reported.
-  EXPECT_LT(rail_ms, 100.0);
-  EXPECT_LT(enc_ms, 100.0);
+  // A rail or a lost encoder latches within 1-2 reel periods (the firmware and SIL tests time
+  // that exactly); here the observer is a SCHED_OTHER test process reading UDP on a loaded
+  // machine (seen: 106 ms late once, both faults stamped at one instant), so the bound only
+  // says that the fault went through the slot to that reel's firmware, promptly. The FIFO's own
+  // delay is the soft side's and only reported.
+  EXPECT_LT(rail_ms, 500.0);
+  EXPECT_LT(enc_ms, 500.0);
   // The other reels of the bus are untouched by the injection.
   EXPECT_EQ(b0.status(2).faults & (protocol::kFaultTensionSensor | protocol::kFaultEncoder), 0U);
   EXPECT_EQ(b0.rx().bad_crc, 0U);
