@@ -44,7 +44,6 @@ let failures = 0;
 // hazard of the bridge. On this shared 2-core box a scheduling stall can do that; the scenario
 // then runs once more (and says so). A failure of the dashboard on a healthy machine does not.
 let injected = false;
-let estopped = false;
 const machineTrouble = [];
 let ATTEMPT = 1;
 function check(cond, what, detail = '') {
@@ -138,8 +137,7 @@ async function main() {
     try {
       const j = JSON.parse(l);
       if (j.state !== undefined) (reelState[`${j.platform}-${j.node}`] ||= []).push(j);
-      const isCut = j.platform === CUT.platform && j.node === CUT.node;
-      if (j.state !== undefined && (j.state === 5 || j.state === 6) && (!injected || (!estopped && !isCut && j.platform !== CUT.platform))) {
+      if (j.state !== undefined && (j.state === 5 || j.state === 6) && !injected) {
         machineTrouble.push(`reel ${j.platform}/${j.node} state ${j.state} faults 0x${j.faults.toString(16)}`);
       }
       if (j.estop_sender !== undefined) estopFrames.push(j);
@@ -338,7 +336,6 @@ async function main() {
     // 5. E-STOP: every reel reports ESTOP on its own CAN status within 100 ms of the click.
     const before = Object.fromEntries(Object.entries(reelState).map(([k, v]) => [k, v.length]));
     const tBefore = Date.now();
-    estopped = true;
     await page.click('#estop');
     // The click's own moment: the page's handler stamps it (Date.now(), the observer's clock).
     const tClick = await page.evaluate(() => window.cdliStats.estopClickMs);
@@ -416,7 +413,6 @@ async function runAll() {
     results = { checks: [], attempt: ATTEMPT };
     failures = 0;
     injected = false;
-    estopped = false;
     machineTrouble.length = 0;
     children.length = 0;
     try {
