@@ -5,6 +5,7 @@
 // that learns each reel's epoch from its heartbeat and checks every status frame's CRC and seq
 // (independent of the bridge).
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -51,6 +52,15 @@ inline std::string slurp(const std::string& path) {
   return s.str();
 }
 
+// The observers time what they see: run the test's thread as a real-time one when permitted
+// (SCHED_FIFO 60: above the reels' 50, below the sim's 70 and the bridge's 80), so that a loaded
+// machine does not stamp the frames late. It sleeps between polls, so it never starves anyone.
+inline bool observer_realtime() {
+  sched_param sp{};
+  sp.sched_priority = 60;
+  return sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
+}
+
 inline bool alive(pid_t p) {
   return p > 0 && ::kill(p, 0) == 0;
 }
@@ -89,7 +99,17 @@ class Launch {
     const std::string out = dir_ + "/launch.out";
     posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    // The launcher starts as a normal process even from a real-time observer thread (its
+    // children choose their own scheduling).
+    posix_spawnattr_t at;
+    posix_spawnattr_init(&at);
+    sched_param sp{};
+    sp.sched_priority = 0;
+    posix_spawnattr_setschedpolicy(&at, SCHED_OTHER);
+    posix_spawnattr_setschedparam(&at, &sp);
+    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSCHEDULER);
+    if (posix_spawn(&pid_, argv[0], &fa, &at, argv.data(), environ) != 0) pid_ = -1;
+    posix_spawnattr_destroy(&at);
     posix_spawn_file_actions_destroy(&fa);
   }
   ~Launch() {

@@ -98,6 +98,7 @@ TEST(LiveLaunch, AKilledLauncherTakesEveryChildWithIt) {
 // 3 (left bus 0) and a lost encoder on reel 5 (left bus 1); an injection the live system cannot
 // do (a CAN fault) is refused with its reason.
 TEST(LiveSim, FaultsInjectedThroughTheCommandFifoAreDetectedByThatReelsFirmware) {
+  (void)observer_realtime();
   Launch l("fifo", {"--no-auto-arm", "--no-vem"});
   ASSERT_TRUE(l.started(20000)) << l.log("launch.out");
   BusListener b0(l.bus(0), 0);
@@ -287,6 +288,7 @@ TEST(LiveFaults, StalledReelSigstopIsReportedSilentOnItsPlatformAndSigcontDoesNo
 // the brake) within 20 ms on its own setpoint watchdog, and WHEN the bridge gets SIGCONT THEN it
 // sees the reels out of tracking and raises a reel-fault SafetyEvent instead of resuming.
 TEST(LiveFaults, StalledBridgeSigstopPutsTheReelsInTheirSafeStateAndSigcontRaisesAHazard) {
+  (void)observer_realtime();
   for (int attempt = 0; attempt < 3; ++attempt) {
     Launch l("bstop" + std::to_string(attempt), {"--no-sim", "--no-vem"});
     ASSERT_TRUE(l.started(20000)) << l.log("launch.out");
