@@ -166,7 +166,7 @@ async function main() {
   check(/^[0-9a-f]{64}$/.test(token), 'the printed token is 64 hex digits', token.length);
 
   const bridge = start('bridge', [BIN.bridge, '--config', CONFIG, '--udp-base', String(base), '--no-sensors', '--no-mlock',
-    '--token', tokenPath]);
+    '--token', tokenPath, '--run-for-s', '100']);
 
   const browser = await browserP;
   log('Chromium is up');
@@ -422,6 +422,10 @@ async function runAll() {
       console.error(e.stack || e);
     }
     cleanup();
+    // Every process of this attempt gone before the next starts (or the test ends): SIGTERM,
+    // then SIGKILL after 3 s.
+    for (let k = 0; k < 60 && !children.every((c) => c.exited !== null); ++k) await sleep(50);
+    for (const c of children) if (c.exited === null) { try { c.kill('SIGKILL'); } catch (e) { /* gone */ } }
     const failed = results.checks.filter((c) => !c.ok).length + (failures > results.checks.filter((c) => !c.ok).length ? 1 : 0);
     results.failures = failed;
     results.machine_trouble = [...machineTrouble];

@@ -6,6 +6,8 @@
 //   dash-can-observer BUS_L0 BUS_L1 BUS_R0 BUS_R1
 #include <sched.h>
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
 #include <ctime>
@@ -61,7 +63,9 @@ int main(int argc, char** argv) {
   protocol::RxStats rx;
   std::printf("{\"ready\":true}\n");
   std::fflush(stdout);
-  while (g_stop == 0) {
+  const pid_t parent = getppid();
+  // A test runner killed on its timeout leaves no helper behind: exit with the parent.
+  while (g_stop == 0 && getppid() == parent) {
     bool any = false;
     for (std::size_t b = 0; b < 4; ++b) {
       const std::size_t p = b / 2U;

@@ -101,7 +101,9 @@ int main(int argc, char** argv) {
   (void)clock_gettime(CLOCK_MONOTONIC, &next);
   std::uint64_t last = mono_ns();
   bool cut = false;
-  while (g_stop == 0) {
+  const pid_t parent = getppid();
+  // A test runner killed on its timeout leaves no helper behind: exit with the parent.
+  while (g_stop == 0 && getppid() == parent) {
     next.tv_nsec += 1000000;
     if (next.tv_nsec >= 1000000000) {
       next.tv_nsec -= 1000000000;
