@@ -252,19 +252,24 @@ async function main() {
     // Parameters through the bridge to a reel's own parameter service (the reels are IDLE).
     const ctl = (...a) => spawnSync(BIN.ctl, ['--token', tokenPath, '--json', ...a], { encoding: 'utf8', timeout: 10000 });
     const pj = (r) => { try { return JSON.parse(r.stdout); } catch (e) { return {}; } };
-    const g0 = ctl('params', 'get', 'R2', 'reel.pretension');
-    check(g0.status === 0 && pj(g0).value === 30, 'cdli-ctl params get R2 reel.pretension reads the default 30 N', `${g0.status} ${g0.stdout}${g0.stderr}`);
-    const s1 = ctl('params', 'set', 'R2', 'reel.pretension', '31.5');
-    const g1 = ctl('params', 'get', 'R2', 'reel.pretension');
+    // A reel that is IDLE on its own CAN status now (the parameter service refuses others).
+    const idle = Object.entries(reelState).filter(([, v]) => v[v.length - 1].state === 2).map(([k]) => k).sort();
+    const pick = idle.includes('1-2') ? '1-2' : idle[0] || '1-2';
+    const R = `${pick[0] === '0' ? 'L' : 'R'}${pick[2]}`;
+    log(`parameters on ${R}`);
+    const g0 = ctl('params', 'get', R, 'reel.pretension');
+    check(g0.status === 0 && pj(g0).value === 30, `cdli-ctl params get ${R} reel.pretension reads the default 30 N`, `${g0.status} ${g0.stdout}${g0.stderr}`);
+    const s1 = ctl('params', 'set', R, 'reel.pretension', '31.5');
+    const g1 = ctl('params', 'get', R, 'reel.pretension');
     check(s1.status === 0 && g1.status === 0 && pj(g1).value === 31.5, 'params set then get reads back 31.5 N',
       `${s1.stdout}${s1.stderr} ${g1.stdout}`);
-    const s2 = ctl('params', 'set', 'R2', 'reel.pretension', '5000');
+    const s2 = ctl('params', 'set', R, 'reel.pretension', '5000');
     check(s2.status === 1 && pj(s2).text.includes('out of range'), 'params set out of range is refused by the reel (exit 1)', `${s2.status} ${s2.stdout}`);
-    const s3 = ctl('params', 'set', 'R2', 'no.such', '1');
+    const s3 = ctl('params', 'set', R, 'no.such', '1');
     check(s3.status === 1 && pj(s3).text.includes('unknown parameter'), 'an unknown parameter is refused (exit 1)', `${s3.status} ${s3.stdout}`);
-    const s4 = ctl('params', 'set', 'R2', 'reel.pretension', '30');
+    const s4 = ctl('params', 'set', R, 'reel.pretension', '30');
     check(s4.status === 0, 'params set restores 30 N', s4.stdout);
-    const sv = ctl('params', 'save', 'R2');
+    const sv = ctl('params', 'save', R);
     check(sv.status === 0, 'params save stores the set on the reel', `${sv.status} ${sv.stdout}`);
     const w = spawnSync(BIN.ctl, ['watch', '--count', '2', '--json'], { encoding: 'utf8', timeout: 10000 });
     check(w.status === 0 && w.stdout.trim().split('\n').length === 2, 'cdli-ctl watch --count 2 refreshes twice', `${w.status}`);
@@ -274,7 +279,7 @@ async function main() {
     // A replay of an accepted arming command is refused (a parameter save of an idle reel: the
     // one arming command that changes nothing here).
     const nonce = n();
-    const saveBody = JSON.stringify({ op: 'param_save', platform: 1, node: 2, token, nonce, expires_ms: Date.now() + 5000 });
+    const saveBody = JSON.stringify({ op: 'param_save', platform: Number(pick[0]), node: Number(pick[2]), token, nonce, expires_ms: Date.now() + 5000 });
     const first = await api('POST', '/api/command', saveBody);
     const again = await api('POST', '/api/command', saveBody);
     check(first.status === 200 && again.status === 409 && again.body.includes('replayed'),
