@@ -4,7 +4,7 @@
 # cdli-sim's real-time core without processes: fast, and under the sanitizers too.
 if(TARGET cdli_live)
   add_executable(test_live_sim test_live_sim.cpp)
-  target_link_libraries(test_live_sim PRIVATE cdli_live GTest::gtest_main)
+  target_link_libraries(test_live_sim PRIVATE cdli_live cdli_test_alloc GTest::gtest_main)
   target_include_directories(test_live_sim PRIVATE ${CMAKE_SOURCE_DIR}/boards/linux)
   cdli_host(test_live_sim)
   gtest_discover_tests(test_live_sim TEST_PREFIX "live." PROPERTIES TIMEOUT 60)

@@ -11,6 +11,7 @@
 
 #include <string>
 
+#include "alloc_counter.hpp"
 #include "cdli/live/live_sim.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/sim/machine_plant.hpp"
@@ -189,4 +190,52 @@ TEST(LiveSimCore, BadConfigurationIsAClearErrorNotACrash) {
   cfg.machine_file = "/nonexistent/cdli.yaml";
   EXPECT_EQ(live::LiveSim::create(cfg, err), nullptr);
   EXPECT_NE(err.find("/nonexistent/cdli.yaml"), std::string::npos) << err;
+}
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr int kCountedTicks = 500;  // ~20x slower under the sanitizers, same checks
+#else
+constexpr int kCountedTicks = 5000;
+#endif
+
+// GIVEN the host reported ACTIVE (the fixture released, the walker walking a parametric gait) and
+// faults arriving through the command queue WHEN cdli-sim ticks THEN nothing is allocated: the
+// plant, the walker, the HIL exchange, the sensor nodes' encoding and sending, the commands.
+TEST(LiveSimCore, TicksAllocateNothing_WalkingWithFaultsAndSensorNodes) {
+  live::LiveSimConfig cfg;
+  cfg.hil_instance = "unitalloc" + std::to_string(getpid());
+  for (int b = 0; b < 4; ++b) cfg.buses[static_cast<std::size_t>(b)] = "mem:livesimalloc" + std::to_string(b);
+  cfg.gait = sil::GaitKind::kParametric;
+  cfg.walk_from_s = 0.05;
+  std::string err;
+  auto sim = live::LiveSim::create(cfg, err);
+  ASSERT_TRUE(sim) << err;
+  live::HostView v;
+  v.host_state = {4U, 4U};  // control::HostState::kActive
+  v.fresh = true;
+  sim->set_host_view(v);
+  std::int64_t t = 1'000'000'000;
+  for (int k = 0; k < 600; ++k) sim->tick(t += kTick_ns, 0);
+  live::SimStatus st;
+  ASSERT_TRUE(sim->status(st));
+  ASSERT_TRUE(st.walking) << "the walker did not start";
+  ASSERT_FALSE(st.fixture_on[0] || st.fixture_on[1]);
+  const live::SimCommand spike = cmd("fault wrench-spike@0,platform=0,force_N=500,dur_s=0.01");
+  const live::SimCommand rail = cmd("fault adc-rail-low@0,reel=9,dur_s=0.02");
+  long allocs = 0;
+  {
+    cdli::testing::CountAllocations count;
+    for (int k = 0; k < kCountedTicks; ++k) {
+      if (k % 1000 == 10) {
+        (void)sim->submit(spike);
+        (void)sim->submit(rail);
+      }
+      sim->tick(t += kTick_ns, (k % 997) == 0 ? 2 : 0);
+    }
+    allocs = count.count();
+  }
+  EXPECT_EQ(allocs, 0);
+  ASSERT_TRUE(sim->status(st));
+  EXPECT_TRUE(st.walking);
+  EXPECT_GT(st.commands_applied, 0U);
 }
