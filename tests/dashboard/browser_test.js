@@ -121,11 +121,21 @@ async function main() {
       reelArgs.push({ p, n, common: [BIN.reel, '--node', String(n), '--platform', String(p), '--params', params, '--bus', buses[p * 2 + (n >> 2)]] });
     }
   }
-  const provisioned = await Promise.all(reelArgs.map(({ common }) => new Promise((resolve) => {
-    const c = spawn(common[0], [...common.slice(1), '--watchdog-ms', '5000', '--provision'], { stdio: 'ignore' });
-    c.on('exit', (code) => resolve(code));
-  })));
-  must(provisioned.every((c) => c === 0), 'all 16 reels provisioned', provisioned.join(','));
+  // The live system's factory flash for the 1 kHz board when it is built (host/live), else the
+  // reel's own (the MCU's gains, which ring on a 1 kHz loop).
+  let provisioned;
+  if (process.env.CDLI_PROVISION) {
+    const pr = spawnSync(process.env.CDLI_PROVISION, [CONFIG, ...reelArgs.map(({ common }) => common[common.indexOf('--params') + 1])], { encoding: 'utf8' });
+    provisioned = [pr.status];
+    results.provisioning = 'host/live (1 kHz gains)';
+  } else {
+    provisioned = await Promise.all(reelArgs.map(({ common }) => new Promise((resolve) => {
+      const c = spawn(common[0], [...common.slice(1), '--watchdog-ms', '5000', '--provision'], { stdio: 'ignore' });
+      c.on('exit', (code) => resolve(code));
+    })));
+    results.provisioning = 'cdli-reel --provision';
+  }
+  must(provisioned.every((c) => c === 0), `all 16 reels provisioned (${results.provisioning})`, provisioned.join(','));
   for (const { p, n, common } of reelArgs) {
     const extra = p === CUT.platform && n === CUT.node ? ['--hil', hilInstance] : [];
     start(`reel-${p}-${n}`, [...common, '--watchdog-ms', '5000', '--run-for-s', '120', ...extra]);
@@ -258,17 +268,19 @@ async function main() {
     const R = `${pick[0] === '0' ? 'L' : 'R'}${pick[2]}`;
     log(`parameters on ${R}`);
     const g0 = ctl('params', 'get', R, 'reel.pretension');
-    check(g0.status === 0 && pj(g0).value === 30, `cdli-ctl params get ${R} reel.pretension reads the default 30 N`, `${g0.status} ${g0.stdout}${g0.stderr}`);
-    const s1 = ctl('params', 'set', R, 'reel.pretension', '31.5');
+    const v0 = pj(g0).value;
+    check(g0.status === 0 && Number.isFinite(v0) && v0 > 0, `cdli-ctl params get ${R} reel.pretension reads a value`, `${g0.status} ${g0.stdout}${g0.stderr}`);
+    const v1 = v0 + 1.5;  // exact in float for these magnitudes
+    const s1 = ctl('params', 'set', R, 'reel.pretension', String(v1));
     const g1 = ctl('params', 'get', R, 'reel.pretension');
-    check(s1.status === 0 && g1.status === 0 && pj(g1).value === 31.5, 'params set then get reads back 31.5 N',
+    check(s1.status === 0 && g1.status === 0 && pj(g1).value === v1, `params set then get reads back ${v1} N`,
       `${s1.stdout}${s1.stderr} ${g1.stdout}`);
     const s2 = ctl('params', 'set', R, 'reel.pretension', '5000');
     check(s2.status === 1 && pj(s2).text.includes('out of range'), 'params set out of range is refused by the reel (exit 1)', `${s2.status} ${s2.stdout}`);
     const s3 = ctl('params', 'set', R, 'no.such', '1');
     check(s3.status === 1 && pj(s3).text.includes('unknown parameter'), 'an unknown parameter is refused (exit 1)', `${s3.status} ${s3.stdout}`);
-    const s4 = ctl('params', 'set', R, 'reel.pretension', '30');
-    check(s4.status === 0, 'params set restores 30 N', s4.stdout);
+    const s4 = ctl('params', 'set', R, 'reel.pretension', String(v0));
+    check(s4.status === 0, `params set restores ${v0} N`, s4.stdout);
     const sv = ctl('params', 'save', R);
     check(sv.status === 0, 'params save stores the set on the reel', `${sv.status} ${sv.stdout}`);
     const w = spawnSync(BIN.ctl, ['watch', '--count', '2', '--json'], { encoding: 'utf8', timeout: 10000 });
