@@ -78,6 +78,35 @@ TEST(SilLoop, GivenVemAndWalkerInTheLoopWhenRunTwiceWithOneSeedThenBitIdentical)
   }
 }
 
+sil::SilSummary run_free(double inertia_scale, double duration_s) {
+  sil::SilConfig cfg;
+  cfg.duration_s = duration_s;
+  cfg.controller.platform.inertia_compensation_scale = inertia_scale;
+  auto s = make(cfg);
+  EXPECT_TRUE(s);
+  if (!s) return {};
+  s->run();
+  return s->summary();
+}
+
+// GIVEN the real host, no foot and no contact (every DOF null force) WHEN the machine is ACTIVE
+// THEN both platforms stay ACTIVE, under control, with every cable in [tau_min, tau_max]: the
+// shipped share of inertia compensation (0.5, 30 Hz) leaves the loop the mass it needs.
+TEST(SilLoop, GivenNoFootWhenActiveWithTheShippedCompensationThenBothPlatformsStayActiveWithinLimits) {
+  const sil::SilSummary sum =
+      run_free(control::PlatformControllerConfig{}.inertia_compensation_scale, 0.5 + 1.5 * kScale);
+  EXPECT_EQ(sum.loop.host_state, "ACTIVE");
+  EXPECT_EQ(sum.reels_active, 16);
+  EXPECT_TRUE(sum.all_within_limits);
+}
+
+// The oracle for the test above (it can fail): the seed's full compensation cancels the plate's
+// mass, and the same free platform is lost within a fraction of a second.
+TEST(SilLoop, GivenFullInertiaCompensationWhenActiveWithNoFootThenTheHostLosesThePlatform) {
+  const sil::SilSummary sum = run_free(1.0, 0.5 + 0.5 * kScale);
+  EXPECT_NE(sum.loop.host_state, "ACTIVE");
+}
+
 // The closed-loop figures (issue 7 section 7). DISABLED: with the host controller as of this
 // commit, a free or loaded platform does not stay ACTIVE: within ~0.1 s of ACTIVE the platform
 // oscillates (the inertia compensation (1) from the IMU cancels the platform's own mass, so the

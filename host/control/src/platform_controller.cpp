@@ -278,6 +278,17 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
     o.flags |= kFlagHolding;
   }
   if (!h_o.allFinite()) h_o.setZero();
+  bool all_free = !hold_;
+  for (const auto c : hc.selection.classes) all_free = all_free && c == haptics::ControlClass::kNullForce;
+  if (all_free) {
+    const Vec3 th = mech::rotvec_log(Q);
+    Wrench g = Wrench::Zero();
+    g.head<3>() = -cfg_.free_damping_N_s_m * twist.head<3>();
+    g.tail<3>() = -cfg_.free_damping_Nm_s_rad * twist.tail<3>();
+    g(3) -= cfg_.free_level_Nm_rad * th.x();
+    g(4) -= cfg_.free_level_Nm_rad * th.y();
+    h_o += haptics::wrench_ft_to_cm(g, Q, pm_.com_PF);
+  }
 
   // 7. Limits, then compensation (1)-(2): h_c = h_o - (h_wPF + h_iPF).
   limits(twist, h_o);

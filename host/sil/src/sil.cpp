@@ -636,7 +636,12 @@ struct Sil::Impl {
   [[nodiscard]] mech::Wrench load_wrench(int k) const {
     mech::Wrench w = mech::Wrench::Zero();
     const double t0 = (cfg.host == HostKind::kController) ? t_active_s : 0.0;
-    if (t0 >= 0.0 && now_s() >= t0 + cfg.foot_wrench_from_s) w = cfg.foot_wrench_G[static_cast<std::size_t>(k)];
+    if (t0 >= 0.0 && now_s() >= t0 + cfg.foot_wrench_from_s) {
+      const double ramp = cfg.foot_wrench_ramp_s > 0.0
+                              ? std::min(1.0, (now_s() - t0 - cfg.foot_wrench_from_s) / cfg.foot_wrench_ramp_s)
+                              : 1.0;
+      w = ramp * cfg.foot_wrench_G[static_cast<std::size_t>(k)];
+    }
     if (walking) w += wout.foot[static_cast<std::size_t>(k)].wrench_G;
     return w;
   }
@@ -958,8 +963,7 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
   for (auto& n : im->reels) n->ctl->init();
   im->compute_static_setpoints();
   if (cfg.host == HostKind::kController) {
-    control::MachineControllerConfig mcc;
-    mcc.platform.imu_acceleration = cfg.imu_acceleration;
+    const control::MachineControllerConfig& mcc = cfg.controller;
     im->mc = std::make_unique<control::MachineController>(
         im->machine,
         std::array<control::ReelLink*, 4>{im->links[0].get(), im->links[1].get(), im->links[2].get(),

@@ -25,6 +25,7 @@ void usage() {
   std::cerr << "usage: cdli-sil [--scene FILE] [--gait FILE | --gait-speed M_S --cadence STEPS_MIN] [--mass KG]\n"
                "                [--duration-s S] [--seed N] [--fault KIND@T_S[,key=value...]]... [--static-host]\n"
                "                [--vem-latency-ms MS] [--out DIR]\n"
+               "                [--inertia-scale 0..1] [--imu-filter-hz HZ] [--load-N N (down on the left foot)]\n"
                "faults: cable-cut, adc-stuck, adc-rail-low, adc-rail-high, encoder-loss, reel-silent (reel=0..15),\n"
                "        can-drop, can-corrupt (bus=0..3, rate=P), can-delay (bus, delay_ms), vem-silent (dur_s),\n"
                "        wrench-spike, push-out (platform=0|1, force_N, dur_s); see docs/sil.md\n";
@@ -179,7 +180,7 @@ static int run(int argc, char** argv) {
       cfg.gait = cdli::sil::GaitKind::kFile;
       cfg.gait_file = need("a gait file");
     } else if (a == "--gait-speed" || a == "--cadence" || a == "--mass" || a == "--duration-s" || a == "--seed" ||
-               a == "--vem-latency-ms") {
+               a == "--vem-latency-ms" || a == "--inertia-scale" || a == "--imu-filter-hz" || a == "--load-N") {
       const char* s = need("a number");
       if (!number(s, v) || v < 0.0) {
         std::cerr << "cdli-sil: " << a << " '" << s << "' is not a number >= 0\n";
@@ -197,6 +198,9 @@ static int run(int argc, char** argv) {
       if (a == "--duration-s") cfg.duration_s = v;
       if (a == "--seed") cfg.seed = static_cast<std::uint64_t>(v);
       if (a == "--vem-latency-ms") cfg.vem_latency_s = v * 1e-3;
+      if (a == "--inertia-scale") cfg.controller.platform.inertia_compensation_scale = v;
+      if (a == "--imu-filter-hz") cfg.controller.platform.imu_accel_filter_hz = v;
+      if (a == "--load-N") cfg.foot_wrench_G[0](2) = -v;
     } else if (a == "--fault") {
       FaultSpec f;
       const std::string e = cdli::sil::parse_fault(need("a fault spec"), f);

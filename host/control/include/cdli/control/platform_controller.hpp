@@ -90,7 +90,9 @@ struct LimitsConfig {
   double wall_stiffness_N_m{2.0e4};
   double wall_damping_N_s_m{400.0};  // on the outward velocity inside the wall
   double wall_width_rad{0.05};       // and this far inside the tilt limit
-  double wall_stiffness_Nm_rad{2.0e3};
+  // 0.045 kg m^2 in pitch: 2e3 N m/rad would be a 210 rad/s wall, unstable behind the loop's
+  // few milliseconds; 300 is 80 rad/s.
+  double wall_stiffness_Nm_rad{300.0};
   double max_speed_m_s{2.0};
   double speed_damping_N_s_m{500.0};  // on the speed above the limit
   double max_ang_speed_rad_s{8.0};
@@ -110,11 +112,23 @@ struct PlatformControllerConfig {
   // second differences of the DKP poses (exact on smooth motion, noisy on measured lengths).
   bool imu_acceleration{true};
   // Share of the inertia compensation (1) applied, 0..1 (1: the seed's full compensation). The
-  // SIL reports the full one unstable behind the reels' lag (docs/control.md): a platform with
-  // no mass left under the null-force loop; a smaller share leaves that much of its mass.
-  double inertia_compensation_scale{1.0};
-  // First-order low-pass of the IMU's centre-of-mass acceleration (Hz, 0: none).
-  double imu_accel_filter_hz{0.0};
+  // compensation feeds the measured acceleration back positively: with share s the platform
+  // keeps (1 - s) of its mass, and behind the reels' lag the loop needs that mass. In the SIL
+  // (docs/sil.md) a free platform under the null-force law stays ACTIVE with s = 0.5 and a
+  // 30 Hz filter, and diverges within 0.1 s at s = 1 and within 1.5 s at s = 0.7.
+  double inertia_compensation_scale{0.5};
+  // First-order low-pass of the IMU's centre-of-mass acceleration (Hz, 0: none): the filtered
+  // feedback's gain s |L(jw)| stays below s at every frequency, and the IMU's noise is cut.
+  double imu_accel_filter_hz{30.0};
+  // The free guard: while every DOF is null force (no contact: swing, or no foot at all), a weak
+  // spring toward level in roll and pitch and a light damping on every DOF. A 3 kg plate with
+  // 0.02-0.055 kg m^2 about its centre of mass drifts on any moment error under a pure null-force
+  // law (0.25 N m of cable-wrench error tilts it 0.25 rad in 0.3 s in the SIL), and the tilt
+  // walls that would then catch it must be soft to stay stable behind the reels' lag. At swing
+  // speeds (1.5 m/s, 3 rad/s) the guard costs the foot under 10 N and 1 N m.
+  double free_level_Nm_rad{2.0};
+  double free_damping_N_s_m{5.0};
+  double free_damping_Nm_s_rad{0.3};
   // The reels measure unstretched cable (encoder); the DKP needs the geometric length,
   // rho = l (1 + T / EA) (k = EA / l). False: rho = l.
   bool elastic_correction{true};

@@ -22,15 +22,13 @@
 #include <string>
 #include <vector>
 
+#include "cdli/control/machine_controller.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/sil/faults.hpp"
 #include "cdli/sim/machine_plant.hpp"
 
 namespace cdli::fw {
 class ReelController;
-}
-namespace cdli::control {
-class MachineController;
 }
 
 namespace cdli::sil {
@@ -57,9 +55,9 @@ struct SilConfig {
   double gait_cadence_steps_min{105.0};
   double body_mass_kg{67.0};
   double walk_from_s{0.5};  // the walker starts this long after the machine is ACTIVE
-  // Passed to the controller (PlatformControllerConfig::imu_acceleration): the inertia
-  // compensation (1) from the IMU (true) or from the DKP pose differences (false).
-  bool imu_acceleration{true};
+  // The host controller's configuration (HostKind::kController): the shipped defaults unless a
+  // test or an option changes them.
+  control::MachineControllerConfig controller{};
   double duration_s{5.0};
   std::uint64_t seed{1U};
   std::uint32_t fw_period_us{200U};  // the firmware's control period (the MCU's 5 kHz)
@@ -69,6 +67,9 @@ struct SilConfig {
   // tests; the walker replaces it when it runs), applied from foot_wrench_from_s on.
   std::array<mech::Wrench, 2> foot_wrench_G{mech::Wrench::Zero(), mech::Wrench::Zero()};
   double foot_wrench_from_s{0.1};  // measured from ACTIVE in controller mode
+  // Linear rise of that wrench (0: a step). A foot loads the floor over ~0.1 s at heel strike
+  // (10-15 body weights per second); a step of 1.1 BW onto a plate still in the air is no gait.
+  double foot_wrench_ramp_s{0.0};
   std::vector<FaultSpec> faults;
   // The per-cable statistics start this long after the machine first runs (all reels ACTIVE):
   // 0 counts the switch from the firmware's pretension (held at exactly tau_min) too.
