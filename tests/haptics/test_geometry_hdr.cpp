@@ -116,18 +116,19 @@ TEST(Hdr, HandComputedImpedanceFrictionAndMoments) {
   f.gamma_a_PF[0] = Vec3(30.0, 0.0, -100.0);  // |t| 30 < 0.5*100: static friction -30 x
   f.gamma_a_PF[1] = Vec3(0.0, 80.0, -100.0);  // |t| 80 >= 50: kinetic, 50 against +y
   Penetrations pen{};
-  pen[0] = {0.002, 0.01, 0.5};  // K b + B b' + A b'' = 20 + 1 + 1 = 22 N
-  pen[1] = {0.001, 0.0, 0.0};   // 10 N
+  // The two penetrating points share the object's K, B, A: each gets half.
+  pen[0] = {0.002, 0.01, 0.5};  // (K b + B b' + A b'') / 2 = (20 + 1 + 1) / 2 = 11 N
+  pen[1] = {0.001, 0.0, 0.0};   // 10 / 2 = 5 N
   const HdrResult r = render(c, m, f, pen);
-  EXPECT_LT((r.gamma_I_PF[0] - Vec3(0, 0, 22.0)).norm(), 1e-12);
+  EXPECT_LT((r.gamma_I_PF[0] - Vec3(0, 0, 11.0)).norm(), 1e-12);
   EXPECT_LT((r.gamma_f_PF[0] - Vec3(-30.0, 0, 0)).norm(), 1e-12);
   EXPECT_FALSE(r.kinetic[0]);
   EXPECT_LT((r.gamma_f_PF[1] - Vec3(0, -50.0, 0)).norm(), 1e-12);
   EXPECT_TRUE(r.kinetic[1]);
-  // h_r = sum G_r, moments q x G_r: G_r0 = (-30, 0, 22) at (0.1,0,0): M = (0, -2.2, 0);
-  // G_r1 = (0, -50, 10) at (-0.1, 0, 0): M = (0, 1, 5).
+  // h_r = sum G_r, moments q x G_r: G_r0 = (-30, 0, 11) at (0.1,0,0): M = (0, -1.1, 0);
+  // G_r1 = (0, -50, 5) at (-0.1, 0, 0): M = (0, 0.5, 5).
   Wrench expect;
-  expect << -30.0, -50.0, 32.0, 0.0, -1.2, 5.0;
+  expect << -30.0, -50.0, 16.0, 0.0, -0.6, 5.0;
   EXPECT_LT((r.h_r_PF - expect).norm(), 1e-12);
 }
 
@@ -151,6 +152,26 @@ TEST(Hdr, PushesButNeverPullsAndRestitutionScalesTheRebound) {
   pen[0] = {0.002, +0.1, 0.0};  // compression: the full spring
   r = render(c, m, f, pen);
   EXPECT_NEAR(r.gamma_r_PF[0].z(), 20.0, 1e-12);
+}
+
+// GIVEN a flat sole pressed 3 mm into a mat (K = 2e4 N/m) WHEN the VEM reports it on 1, 2, 3 or
+// 4 points THEN the rendered normal force is the object's K b = 60 N every time (a per-point K
+// would render n times the configured stiffness).
+TEST(Hdr, TheObjectsStiffnessIsSharedByThePenetratingPointsWhateverTheirCount) {
+  Material m = rigid_floor();
+  m.stiffness_N_m = 2.0e4;
+  m.damping_N_s_m = 0.0;
+  m.inertia_kg = 0.0;
+  m.restitution = 1.0;
+  for (int n = 1; n <= 4; ++n) {
+    const Contacts c = to_contacts(sole_set(m, 0.003, n));
+    FopResult f;
+    f.count = c.count;
+    Penetrations pen{};
+    for (int i = 0; i < c.count; ++i) pen[static_cast<std::size_t>(i)] = {0.003, 0.0, 0.0};
+    const HdrResult r = render(c, m, f, pen);
+    EXPECT_NEAR(r.h_r_PF(2), 60.0, 1e-9) << n << " points";
+  }
 }
 
 TEST(Hdr, RestitutionCoefficientOfADroppedMass) {

@@ -36,10 +36,17 @@ std::vector<ReplaySample> replay(const Gait& g, const ReplayConfig& cfg) {
     const Contacts& cc = gs.stance ? c : none;
     const Selection sel = geo.select(cc, cfg.floor, gs.h_a_PF, Mat3::Identity());
     const FopResult f = fop.solve(cc, sel, cfg.floor.mu_s, gs.h_a_PF);
+    // The static equilibrium depth of each point: the pushing points share the floor's stiffness
+    // (render()), so a point pushing with p sinks n_push p / K.
     Penetrations pen{};
+    int n_push = 0;
+    for (int i = 0; i < cc.count; ++i) {
+      n_push +=
+          -cc.points[static_cast<std::size_t>(i)].n_PF.dot(f.gamma_a_PF[static_cast<std::size_t>(i)]) > 0.0 ? 1 : 0;
+    }
     for (int i = 0; i < cc.count; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      pen[k].depth_m = -cc.points[k].n_PF.dot(f.gamma_a_PF[k]) / cfg.floor.stiffness_N_m;
+      pen[k].depth_m = static_cast<double>(n_push) * -cc.points[k].n_PF.dot(f.gamma_a_PF[k]) / cfg.floor.stiffness_N_m;
     }
     const HdrResult h = render(cc, cfg.floor, f, pen);
     r.h_r_PF = h.h_r_PF;

@@ -10,6 +10,12 @@ HdrResult render(const Contacts& c, const Material& m, const FopResult& fop, con
   HdrResult r;
   r.count = c.count;
   const double e2 = m.restitution * m.restitution;
+  // The material's stiffness, damping and inertia are the object's, not each point's: the
+  // penetrating points share them, so that a flat sole on 4 or on 8 points renders the configured
+  // stiffness (the soft-mat figure), and a first contact does not render n times the impact.
+  int n_pen = 0;
+  for (int i = 0; i < c.count; ++i) n_pen += pen[static_cast<std::size_t>(i)].depth_m > 0.0 ? 1 : 0;
+  const double share = n_pen > 0 ? 1.0 / static_cast<double>(n_pen) : 1.0;
   for (int i = 0; i < c.count; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const ContactPoint& p = c.points[k];
@@ -19,9 +25,9 @@ HdrResult render(const Contacts& c, const Material& m, const FopResult& fop, con
     Vec3 gM = Vec3::Zero();
     if (b.depth_m > 0.0) {
       // (17) along the normal; the normal part is clamped below so that it never pulls.
-      double fI = m.inertia_kg * b.accel_m_s2 + m.damping_N_s_m * b.rate_m_s + m.stiffness_N_m * b.depth_m;
+      double fI = share * (m.inertia_kg * b.accel_m_s2 + m.damping_N_s_m * b.rate_m_s + m.stiffness_N_m * b.depth_m);
       const double sigma = std::clamp(-b.rate_m_s / cfg.restitution_blend_m_s, 0.0, 1.0);
-      double fM = -(1.0 - e2) * m.stiffness_N_m * b.depth_m * sigma;
+      double fM = -(1.0 - e2) * share * m.stiffness_N_m * b.depth_m * sigma;
       if (fI + fM < 0.0) {
         // Never pull: the normal force stops at zero (the restitution term takes what is left).
         if (fI < 0.0) fI = 0.0;
