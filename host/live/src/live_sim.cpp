@@ -466,19 +466,8 @@ std::unique_ptr<LiveSim> LiveSim::create(const LiveSimConfig& cfg, std::string& 
     im->scene_from_world.translation() = mech::Vec3(0.0, 0.0, gz - home.p.z());
   }
   if (cfg.gait != sil::GaitKind::kNone) {
-    std::optional<sim::GaitSource> gs;
-    if (cfg.gait == sil::GaitKind::kFile) {
-      sim::GaitFileOptions go;
-      go.path = cfg.gait_file;
-      go.convert.target_mass_kg = cfg.body_mass_kg;
-      gs = sim::GaitSource::from_file(go, error);
-    } else {
-      sim::ParametricGaitParams pp;
-      pp.speed_m_s = cfg.gait_speed_m_s;
-      pp.cadence_steps_min = cfg.gait_cadence_steps_min;
-      pp.body_mass_kg = cfg.body_mass_kg;
-      gs = sim::GaitSource::parametric(pp, error);
-    }
+    std::optional<sim::GaitSource> gs = sil::make_gait_source(cfg.gait, cfg.gait_file, cfg.gait_speed_m_s,
+                                                              cfg.gait_cadence_steps_min, cfg.body_mass_kg, error);
     if (!gs) {
       error = "cdli-sim: gait: " + error;
       return nullptr;

@@ -859,6 +859,21 @@ struct Sil::Impl {
 };
 
 Sil::Sil(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+std::optional<sim::GaitSource> make_gait_source(GaitKind kind, const std::string& file, double speed_m_s,
+                                                double cadence_steps_min, double body_mass_kg, std::string& error) {
+  if (kind == GaitKind::kFile) {
+    sim::GaitFileOptions go;
+    go.path = file;
+    go.convert.target_mass_kg = body_mass_kg;
+    return sim::GaitSource::from_file(go, error);
+  }
+  sim::ParametricGaitParams pp;
+  pp.speed_m_s = speed_m_s;
+  pp.cadence_steps_min = cadence_steps_min;
+  pp.body_mass_kg = body_mass_kg;
+  return sim::GaitSource::parametric(pp, error);
+}
+
 Sil::~Sil() = default;
 
 std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
@@ -944,7 +959,7 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
     }
     if (cfg.host == HostKind::kStatic) {
       im->hosts[static_cast<std::size_t>(b)] = std::make_unique<BusHost>(
-          *im->host_ports[static_cast<std::size_t>(b)], (b % 2) * 4, home_m, static_cast<std::uint16_t>(0xB000U + b));
+          *im->host_ports[static_cast<std::size_t>(b)], (b % 2) * 4, home_m, static_cast<std::uint16_t>(0xB000 + b));
     } else {
       control::ReelLinkConfig lc;
       lc.platform = static_cast<std::uint8_t>(k);
@@ -952,13 +967,13 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
       lc.reel_count = 4;
       lc.ft_node = (b % 2) == 0;
       lc.imu_node = (b % 2) == 1;
-      lc.epoch = static_cast<std::uint16_t>(0xB000U + b);
+      lc.epoch = static_cast<std::uint16_t>(0xB000 + b);
       im->links[static_cast<std::size_t>(b)] =
           std::make_unique<control::ReelLink>(*im->host_ports[static_cast<std::size_t>(b)], lc);
     }
     im->sensors[static_cast<std::size_t>(b)] = std::make_unique<SensorNode>(
         *im->sensor_ports[static_cast<std::size_t>(b)], (b % 2 == 0) ? protocol::kFtNode : protocol::kImuNode,
-        static_cast<std::uint8_t>(k), static_cast<std::uint16_t>(0x5E00U + b));
+        static_cast<std::uint8_t>(k), static_cast<std::uint16_t>(0x5E00 + b));
   }
   for (auto& n : im->reels) n->ctl->init();
   im->compute_static_setpoints();
@@ -1009,19 +1024,8 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
       error = "sil: the walker needs the controller host";
       return nullptr;
     }
-    std::optional<sim::GaitSource> gs;
-    if (cfg.gait == GaitKind::kFile) {
-      sim::GaitFileOptions go;
-      go.path = cfg.gait_file;
-      go.convert.target_mass_kg = cfg.body_mass_kg;
-      gs = sim::GaitSource::from_file(go, error);
-    } else {
-      sim::ParametricGaitParams pp;
-      pp.speed_m_s = cfg.gait_speed_m_s;
-      pp.cadence_steps_min = cfg.gait_cadence_steps_min;
-      pp.body_mass_kg = cfg.body_mass_kg;
-      gs = sim::GaitSource::parametric(pp, error);
-    }
+    std::optional<sim::GaitSource> gs = make_gait_source(cfg.gait, cfg.gait_file, cfg.gait_speed_m_s,
+                                                         cfg.gait_cadence_steps_min, cfg.body_mass_kg, error);
     if (!gs) {
       error = "sil: gait: " + error;
       return nullptr;

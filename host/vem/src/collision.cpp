@@ -18,7 +18,7 @@ void ode_ready() {
   std::call_once(once, [] { dInitODE2(0); });
   thread_local bool thread_ready = false;
   if (!thread_ready) {
-    dAllocateODEDataForThread(dAllocateMaskAll);
+    dAllocateODEDataForThread(static_cast<unsigned>(dAllocateMaskAll));
     thread_ready = true;
   }
 }

@@ -19,12 +19,14 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "cdli/control/machine_controller.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/sil/faults.hpp"
+#include "cdli/sim/gait_source.hpp"
 #include "cdli/sim/machine_plant.hpp"
 
 namespace cdli::fw {
@@ -177,6 +179,13 @@ struct SilSummary {
   std::uint64_t tension_hash{0U};  // FNV-1a of every cable's true tension bits, every 1 ms
   int reels_active{0};             // at the end
 };
+
+// The walker's gait of a configuration: the file (scaled to the body mass) or the parametric
+// gait; std::nullopt and a message on a bad file or parameter. The lockstep SIL and cdli-sim
+// build their walkers with it.
+[[nodiscard]] std::optional<sim::GaitSource> make_gait_source(GaitKind kind, const std::string& file, double speed_m_s,
+                                                              double cadence_steps_min, double body_mass_kg,
+                                                              std::string& error);
 
 class Sil {
  public:
