@@ -3,8 +3,11 @@
 // driven through a whole arm / home / track cycle over the in-memory bus, with every
 // operator new and malloc of this program counted (alloc_guard replaces them).
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -35,6 +38,15 @@ TEST(ReelAllocation, ZeroAllocationsAfterInitThroughAFullArmHomeTrackCycle) {
   fw::ReelController reel(b.hal(), fw::ReelIdentity{1U, 0U, 0x5151U});
   reel.init();
 
+  // The board's period monitor trips on ten late periods in a row (the MCU's rule): paced by
+  // usleep under SCHED_OTHER beside another test on 2 cores, this loop met it now and then (a
+  // loop-timing fault, not an allocation). It runs as the cdli-reel process does: SCHED_FIFO
+  // when permitted, reported when not.
+  sched_param sp{};
+  sp.sched_priority = 50;
+  const int fifo_rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  if (fifo_rc != 0) std::fprintf(stderr, "note: SCHED_FIFO not permitted (%d): periods may run late\n", fifo_rc);
+
   // GIVEN init is done WHEN the reel is configured, armed, homed and tracks for 3 s
   ag::arm(ag::Mode::kCount);
   std::uint32_t t_us = 0U;
@@ -60,6 +72,10 @@ TEST(ReelAllocation, ZeroAllocationsAfterInitThroughAFullArmHomeTrackCycle) {
   }
   const std::uint64_t n = ag::allocations_after_arm();
   ag::disarm();
+  sp.sched_priority = 0;
+  if (fifo_rc == 0) {
+    EXPECT_EQ(pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp), 0);
+  }
   // THEN nothing allocated, and the cycle really ran (not a vacuous pass)
   EXPECT_EQ(n, 0U);
   EXPECT_GT(active_ticks, 2000) << "state " << static_cast<int>(reel.state()) << " faults 0x" << std::hex
