@@ -8,8 +8,9 @@ mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h')
 echo "lint: clang-format on ${#files[@]} files"
 clang-format --dry-run -Werror "${files[@]}"
 # The path-sensitive static analyzer (clang-analyzer-*) runs on the code that goes on the reel
-# boards and on its Linux board; the host gets every other check. The analyzer was two thirds
-# of the lint time over the whole tree, and the host's real-time rules are proven by its tests.
+# boards and on its Linux board; the host gets every other check (lint took 4-12 min with the
+# analyzer over the whole tree, about 4 min so), and the host's real-time rules are proven by
+# its tests.
 mapfile -t fw < <(git ls-files 'common/*.cpp' 'boards/linux/*.cpp' 'firmware/*.cpp')
 mapfile -t hostsrc < <(git ls-files 'host/*.cpp')
 echo "lint: clang-tidy on ${#fw[@]} firmware-side sources (with the analyzer), ${#hostsrc[@]} host sources"
