@@ -141,9 +141,13 @@ int main(int argc, char** argv) {
   }
   if (provision) {
     // What the factory does to a fresh board: the default parameter set, written with its CRC,
-    // so that the reel boots without the config fault (docs/reel-firmware.md).
+    // so that the reel boots without the config fault (docs/reel-firmware.md). The control gains
+    // are those of this board's period (ReelParams{} holds the MCU's 5 kHz ones: at this board's
+    // 1 kHz they ring the pretension into the cable-cut check).
     cdli::fw::ParamStore ps(board.hal().storage, cdli::fw::kReelParamsVersion);
-    const cdli::fw::ReelParams defaults{};
+    cdli::fw::ReelParams defaults{};
+    defaults.control =
+        cdli::fw::default_control_params(1.0e6F / static_cast<float>(board.hal().facts.control_period_us));
     if (!ps.save(reinterpret_cast<const std::uint8_t*>(&defaults), sizeof(defaults))) {
       std::fprintf(stderr, "cdli-reel: could not write the parameters to %s\n", opt.storage_path.c_str());
       return 1;
