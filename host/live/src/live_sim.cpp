@@ -97,15 +97,6 @@ std::string parse_command(const std::string& line, SimCommand& out) {
 }
 
 struct LiveSim::Impl {
-  // The homing fixture (the SIL's: a stiff spring-damper on the F/T origin holding each platform
-  // at home through boot, pretension and homing; it holds the plate, the F/T sensor does not feel
-  // it), released over kFixtureRamp_s.
-  static constexpr double kFixtureK_N_m = 1.0e6;
-  static constexpr double kFixtureD_N_s_m = 3500.0;
-  static constexpr double kFixtureK_Nm_rad = 2.0e3;
-  static constexpr double kFixtureD_Nm_s_rad = 20.0;
-  static constexpr double kFixtureRamp_s = 0.02;
-
   LiveSimConfig cfg;
   mech::Machine machine;
   std::unique_ptr<sim::MachinePlant> plant;
@@ -168,23 +159,11 @@ struct LiveSim::Impl {
   }
 
   [[nodiscard]] mech::Wrench fixture_wrench(int k) const {
-    const auto& pm = machine.platform[uz(k)];
-    const sim::PlatformState& st = plant->state(k);
-    const mech::Vec3 v = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
-    mech::Wrench w;
-    w.head<3>() = kFixtureK_N_m * (pm.home.p - st.p) - kFixtureD_N_s_m * v;
-    w.tail<3>() = kFixtureK_Nm_rad * mech::rotvec_log(pm.home.Q * st.Q.transpose()) - kFixtureD_Nm_s_rad * st.w;
-    return w;
+    return sil::homing_fixture_wrench(machine.platform[uz(k)], plant->state(k));
   }
 
   [[nodiscard]] sim::PlatformKinematics truth(int k) const {
-    const auto& pm = machine.platform[uz(k)];
-    const sim::PlatformState& st = plant->state(k);
-    sim::PlatformKinematics pk;
-    pk.pose = mech::Pose{st.p, st.Q};
-    pk.v_G = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
-    pk.w_G = st.w;
-    return pk;
+    return sil::platform_truth(machine.platform[uz(k)], plant->state(k));
   }
 
   void apply_reel_fault(const sil::FaultSpec& f, bool on) {
@@ -327,7 +306,7 @@ struct LiveSim::Impl {
           view.fresh && view.host_state[uz(k)] == static_cast<std::uint8_t>(control::HostState::kActive);
       if (active && active_since_s[uz(k)] < 0.0) active_since_s[uz(k)] = t_s;
       if (cfg.fixture == FixtureMode::kReleaseOnActive && active_since_s[uz(k)] >= 0.0) {
-        release[uz(k)] = std::max(0.0, 1.0 - (t_s - active_since_s[uz(k)]) / kFixtureRamp_s);
+        release[uz(k)] = std::max(0.0, 1.0 - (t_s - active_since_s[uz(k)]) / sil::kHomingFixtureRamp_s);
       }
     }
     const double h = plant->step_s();

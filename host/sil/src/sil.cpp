@@ -544,33 +544,13 @@ struct Sil::Impl {
     }
   }
 
-  // The homing fixture as a stiff spring-damper on the F/T origin (the real fixture is a
-  // mechanical stop): it holds each platform at its home pose through boot, pretension and
-  // homing, and is released over kFixtureRamp_s once the host is ACTIVE.
-  static constexpr double kFixtureK_N_m = 1.0e6;
-  static constexpr double kFixtureD_N_s_m = 3500.0;
-  static constexpr double kFixtureK_Nm_rad = 2.0e3;
-  static constexpr double kFixtureD_Nm_s_rad = 20.0;
-  static constexpr double kFixtureRamp_s = 0.02;
-
+  // The homing fixture (sil.hpp) and the walker's view of a platform, for platform k.
   [[nodiscard]] mech::Wrench fixture_wrench(int k) const {
-    const auto& pm = machine.platform[static_cast<std::size_t>(k)];
-    const sim::PlatformState& st = plant->state(k);
-    const mech::Vec3 v = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
-    mech::Wrench w;
-    w.head<3>() = kFixtureK_N_m * (pm.home.p - st.p) - kFixtureD_N_s_m * v;
-    w.tail<3>() = kFixtureK_Nm_rad * mech::rotvec_log(pm.home.Q * st.Q.transpose()) - kFixtureD_Nm_s_rad * st.w;
-    return w;
+    return homing_fixture_wrench(machine.platform[static_cast<std::size_t>(k)], plant->state(k));
   }
 
   [[nodiscard]] sim::PlatformKinematics truth(int k) const {
-    const auto& pm = machine.platform[static_cast<std::size_t>(k)];
-    const sim::PlatformState& st = plant->state(k);
-    sim::PlatformKinematics pk;
-    pk.pose = mech::Pose{st.p, st.Q};
-    pk.v_G = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
-    pk.w_G = st.w;
-    return pk;
+    return platform_truth(machine.platform[static_cast<std::size_t>(k)], plant->state(k));
   }
 
   // world_from_lab for the scene: the washout's belt, with the lab height of the ground.
@@ -791,7 +771,7 @@ struct Sil::Impl {
         }
       }
     } else {
-      if (t_active_s >= 0.0) fixture_release = std::max(0.0, 1.0 - (now_s() - t_active_s) / kFixtureRamp_s);
+      if (t_active_s >= 0.0) fixture_release = std::max(0.0, 1.0 - (now_s() - t_active_s) / kHomingFixtureRamp_s);
       const auto a = Clock::now();
       vem_step();
       const auto b = Clock::now();
@@ -859,6 +839,26 @@ struct Sil::Impl {
 };
 
 Sil::Sil(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+mech::Wrench homing_fixture_wrench(const mech::PlatformModel& pm, const sim::PlatformState& st) {
+  constexpr double kK_N_m = 1.0e6;
+  constexpr double kD_N_s_m = 3500.0;
+  constexpr double kK_Nm_rad = 2.0e3;
+  constexpr double kD_Nm_s_rad = 20.0;
+  const mech::Vec3 v = platform_truth(pm, st).v_G;
+  mech::Wrench w;
+  w.head<3>() = kK_N_m * (pm.home.p - st.p) - kD_N_s_m * v;
+  w.tail<3>() = kK_Nm_rad * mech::rotvec_log(pm.home.Q * st.Q.transpose()) - kD_Nm_s_rad * st.w;
+  return w;
+}
+
+sim::PlatformKinematics platform_truth(const mech::PlatformModel& pm, const sim::PlatformState& st) {
+  sim::PlatformKinematics pk;
+  pk.pose = mech::Pose{st.p, st.Q};
+  pk.v_G = st.v_cm + st.w.cross(st.p - (st.p + st.Q * pm.com_PF));
+  pk.w_G = st.w;
+  return pk;
+}
+
 std::optional<sim::GaitSource> make_gait_source(GaitKind kind, const std::string& file, double speed_m_s,
                                                 double cadence_steps_min, double body_mass_kg, std::string& error) {
   if (kind == GaitKind::kFile) {

@@ -28,6 +28,7 @@
 #include "cdli/sil/faults.hpp"
 #include "cdli/sim/gait_source.hpp"
 #include "cdli/sim/machine_plant.hpp"
+#include "cdli/sim/walker.hpp"
 
 namespace cdli::fw {
 class ReelController;
@@ -179,6 +180,14 @@ struct SilSummary {
   std::uint64_t tension_hash{0U};  // FNV-1a of every cable's true tension bits, every 1 ms
   int reels_active{0};             // at the end
 };
+
+// The homing fixture (the real one is a mechanical stop): a stiff spring-damper on the F/T origin
+// holding a platform at its home pose through boot, pretension and homing, released over
+// kHomingFixtureRamp_s once the host is ACTIVE. The lockstep SIL and cdli-sim share it.
+inline constexpr double kHomingFixtureRamp_s = 0.02;
+[[nodiscard]] mech::Wrench homing_fixture_wrench(const mech::PlatformModel& pm, const sim::PlatformState& st);
+// What the walker feels of a platform: the plant's true pose and the F/T origin's twist.
+[[nodiscard]] sim::PlatformKinematics platform_truth(const mech::PlatformModel& pm, const sim::PlatformState& st);
 
 // The walker's gait of a configuration: the file (scaled to the body mass) or the parametric
 // gait; std::nullopt and a message on a bad file or parameter. The lockstep SIL and cdli-sim
