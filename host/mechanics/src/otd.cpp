@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cdli/mechanics/otd.hpp"
 
-#include <array>
+#include <algorithm>
 #include <cmath>
-
-#include <Eigen/QR>
+#include <limits>
+#include <utility>
 
 namespace cdli::mech {
 
@@ -29,274 +29,366 @@ double otd_feasibility_tol(const OtdProblem& prob) noexcept {
 namespace {
 
 using Vec2 = Eigen::Vector2d;
-constexpr std::size_t kRows = 2U * static_cast<std::size_t>(kCables);  // two bounds per cable
-using NullSpace = Eigen::Matrix<double, kCables, 2>;
+constexpr int kRows = 2 * kCables;  // two bounds per cable
+constexpr int kWrenchDim = 6;
+// Smallest LU pivot relative to the largest below which W S^-1 counts as singular (the pose has
+// lost a wrench direction).
+constexpr double kSingularRatio = 1e-10;
+// A null-space row this small means the cable's tension is fixed by W alone.
+constexpr double kTinyRow2 = 1e-28;
 
-// The reduced problem in scaled space sigma = S tau.
+// The reduced problem in scaled space sigma = S tau, S = sqrt(G).
+//
+// The null space comes from Gaussian elimination on A^T = (W S^-1)^T (8 x 6) with partial
+// pivoting over the cables: step k picks the cable with the largest remaining entry in wrench
+// row k and eliminates it from the other cables, so the multipliers are bounded by 1 and the 6
+// pivot cables are a well-conditioned basis; the 2 cables never picked parametrize the null
+// space. Every step is one 8-wide column update, no 8 x 8 orthogonal factor is formed.
 struct Reduced {
-  Tensions s;       // sqrt(g)
-  Tensions lo, hi;  // scaled bounds
-  NullSpace N;      // orthonormal null space of W S^-1
-  // The QR of (W S^-1)^T, kept as Householder reflectors: applying them to the 2 null-space
-  // columns and to each particular solution costs a quarter of forming the 8x8 Q.
-  Eigen::HouseholderQR<Eigen::Matrix<double, kCables, 6>> qr;
-  Eigen::Matrix<double, 6, 6> R;   // upper triangular
-  std::array<bool, kCables> eq{};  // tau_min == tau_max
+  Tensions s;
+  Tensions inv_s;
+  Tensions lo, hi;                   // scaled bounds
+  Tensions n0;                       // the orthonormal null-space basis N of W S^-1, column 0
+  Tensions n1;                       // column 1
+  Tensions l[kWrenchDim];            // the multipliers of step k (zero on the cables picked up to k)
+  double u[kWrenchDim][kWrenchDim];  // u[k][c >= k]: the pivot cable's row after step k
+  double inv_piv[kWrenchDim];
+  int piv[kWrenchDim];  // the cable picked at step k
+  bool eq[kCables];     // tau_min == tau_max (a flagged cable)
   int n_eq{0};
 };
 
+// The index of the largest of 8 values, as a tournament of selects (no data-dependent branch,
+// no long compare chain); ties go to the lower index.
+int argmax8(const Tensions& v) {
+  const int i01 = v(1) > v(0) ? 1 : 0;
+  const int i23 = v(3) > v(2) ? 3 : 2;
+  const int i45 = v(5) > v(4) ? 5 : 4;
+  const int i67 = v(7) > v(6) ? 7 : 6;
+  const int i03 = v(i23) > v(i01) ? i23 : i01;
+  const int i47 = v(i67) > v(i45) ? i67 : i45;
+  return v(i47) > v(i03) ? i47 : i03;
+}
+
 bool reduce(const OtdProblem& p, Reduced& r) {
   r.s = p.g.cwiseSqrt();
+  r.inv_s = r.s.cwiseInverse();
   r.lo = r.s.cwiseProduct(p.tau_min);
   r.hi = r.s.cwiseProduct(p.tau_max);
-  Eigen::Matrix<double, kCables, 6> M = (p.W * r.s.cwiseInverse().asDiagonal()).transpose();
-  r.qr.compute(M);
-  r.R = r.qr.matrixQR().topRows<6>().triangularView<Eigen::Upper>();
-  const double rmax = r.R.diagonal().cwiseAbs().maxCoeff();
-  if (!(rmax > 0.0) || r.R.diagonal().cwiseAbs().minCoeff() < 1e-10 * rmax) return false;  // singular pose
-  NullSpace E = NullSpace::Zero();
-  E(6, 0) = 1.0;
-  E(7, 1) = 1.0;
-  r.N.noalias() = r.qr.householderQ() * E;
+  Tensions col[kWrenchDim];  // column c of A^T: wrench row c over the cables
+  double amax = 0.0;
+  for (int c = 0; c < kWrenchDim; ++c) {
+    col[c] = p.W.row(c).transpose().cwiseProduct(r.inv_s);
+    amax = std::max(amax, col[c].cwiseAbs().maxCoeff());
+  }
+  // Extreme weights (W / sqrt(g) near the doubles' range) would overflow in the elimination:
+  // such a matrix counts as singular.
+  if (!(amax > 0.0) || !(amax <= 1e300)) return false;
+  Tensions unpicked = Tensions::Ones();
+  double piv_max = 0.0;
+  double piv_min = kInf;
+  for (int k = 0; k < kWrenchDim; ++k) {
+    const int pk = argmax8(col[k].cwiseAbs().cwiseProduct(unpicked));
+    const double pivot = col[k](pk);
+    r.piv[k] = pk;
+    unpicked(pk) = 0.0;
+    piv_max = std::max(piv_max, std::fabs(pivot));
+    piv_min = std::min(piv_min, std::fabs(pivot));
+    if (!(std::fabs(pivot) > 0.0)) return false;
+    const double inv = 1.0 / pivot;
+    r.inv_piv[k] = inv;
+    r.l[k] = col[k].cwiseProduct(unpicked) * inv;
+    r.u[k][k] = pivot;
+    for (int c = k + 1; c < kWrenchDim; ++c) {
+      const double up = col[c](pk);
+      r.u[k][c] = up;
+      col[c] -= r.l[k] * up;
+    }
+  }
+  if (piv_min < kSingularRatio * piv_max) return false;  // singular pose
+  // The two unpicked cables q: row q of the elimination E (E A^T has a zero row there) is a
+  // null vector, e_q^T E_5 ... E_0 with E_k = I - l_k e_{piv_k}^T.
+  int q[2] = {0, 0};
+  int nq = 0;
+  for (int i = 0; i < kCables; ++i) {
+    if (unpicked(i) != 0.0 && nq < 2) q[nq++] = i;
+  }
+  Tensions v[2];
+  for (int c = 0; c < 2; ++c) {
+    v[c].setZero();
+    v[c](q[c]) = 1.0;
+    for (int k = kWrenchDim - 1; k >= 0; --k) v[c](r.piv[k]) -= v[c].dot(r.l[k]);
+  }
+  // Orthonormal by Gram-Schmidt, twice for orthogonality to rounding.
+  r.n0 = v[0] / v[0].norm();
+  v[1] -= r.n0.dot(v[1]) * r.n0;
+  v[1] -= r.n0.dot(v[1]) * r.n0;
+  r.n1 = v[1] / v[1].norm();
   const double eq_tol = otd_feasibility_tol(p);
   r.n_eq = 0;
   for (int i = 0; i < kCables; ++i) {
-    r.eq[static_cast<std::size_t>(i)] = (r.hi(i) - r.lo(i)) <= eq_tol;
-    r.n_eq += r.eq[static_cast<std::size_t>(i)] ? 1 : 0;
+    r.eq[i] = (r.hi(i) - r.lo(i)) <= eq_tol;
+    r.n_eq += r.eq[i] ? 1 : 0;
   }
   return true;
 }
 
+// The minimum-norm solution sigma_p of W S^-1 sigma = h: a basic solution (the two unpicked
+// cables at zero; A = U~^T E^-T, so U~^T w = h by forward substitution and x = E^T w) minus its
+// null-space component.
 Tensions particular(const Reduced& r, const Wrench& h) {
-  // (W S^-1) = R^T Q1^T, minimum-norm solution sigma_p = Q1 R^-T h = Q [R^-T h; 0].
-  Tensions y = Tensions::Zero();
-  y.head<6>() = r.R.transpose().triangularView<Eigen::Lower>().solve(h);
-  Tensions out;
-  out.noalias() = r.qr.householderQ() * y;
-  return out;
-}
-
-// ---- the polygon ----
-
-struct Polygon {
-  std::array<Vec2, kRows + 4> v;
-  int n{0};
-};
-
-// Keeps a . x <= b (Sutherland-Hodgman on one half-plane).
-void clip(const Polygon& in, const Vec2& a, double b, Polygon& out) {
-  out.n = 0;
-  for (int i = 0; i < in.n; ++i) {
-    const Vec2& P = in.v[static_cast<std::size_t>(i)];
-    const Vec2& Qv = in.v[static_cast<std::size_t>((i + 1) % in.n)];
-    const double sp = b - a.dot(P);
-    const double sq = b - a.dot(Qv);
-    if (sp >= 0.0) out.v[static_cast<std::size_t>(out.n++)] = P;
-    if ((sp >= 0.0) != (sq >= 0.0)) {
-      const double t = sp / (sp - sq);
-      out.v[static_cast<std::size_t>(out.n++)] = P + t * (Qv - P);
-    }
+  double w[kWrenchDim];
+  for (int j = 0; j < kWrenchDim; ++j) {
+    double acc = h(j);
+    for (int k = 0; k < j; ++k) acc -= r.u[k][j] * w[k];
+    w[j] = acc * r.inv_piv[j];
   }
+  Tensions x = Tensions::Zero();
+  for (int k = 0; k < kWrenchDim; ++k) x(r.piv[k]) = w[k];
+  for (int k = kWrenchDim - 1; k >= 0; --k) x(r.piv[k]) -= r.l[k].dot(x);
+  return x - r.n0 * r.n0.dot(x) - r.n1 * r.n1.dot(x);
 }
 
-Vec2 closest_on_segment(const Vec2& P, const Vec2& Qv) {
-  const Vec2 d = Qv - P;
-  const double dd = d.squaredNorm();
-  if (dd <= 0.0) return P;
-  const double t = std::fmin(1.0, std::fmax(0.0, -P.dot(d) / dd));
-  return P + t * d;
-}
+// ---- the minimum-norm point of the polygon ----
+
+// a . lambda <= b, or == b for an equality (permanent) line.
+struct Line {
+  double ax{0.0};
+  double ay{0.0};
+  double b{0.0};
+  int id{-1};  // index into HalfPlanes, -1 for an equality line
+};
 
 struct HalfPlanes {
-  std::array<Vec2, kRows> a;
-  std::array<double, kRows> b;
+  double ax[kRows];
+  double ay[kRows];
+  double b[kRows];  // the exact bound, not relaxed
   int n{0};
+  bool fixed_infeasible{false};  // a cable fixed by W alone lies outside its bounds
 };
 
-// Inequalities a . lambda <= b of the non-equality cables, relaxed by tol.
+// Inequalities of the non-equality cables in scaled space.
 void half_planes(const Reduced& r, const Tensions& sp, double tol, HalfPlanes& hp) {
   hp.n = 0;
+  hp.fixed_infeasible = false;
   for (int i = 0; i < kCables; ++i) {
-    if (r.eq[static_cast<std::size_t>(i)]) continue;
-    const Vec2 n = r.N.row(i).transpose();
-    hp.a[static_cast<std::size_t>(hp.n)] = n;
-    hp.b[static_cast<std::size_t>(hp.n++)] = r.hi(i) - sp(i) + tol;
-    hp.a[static_cast<std::size_t>(hp.n)] = -n;
-    hp.b[static_cast<std::size_t>(hp.n++)] = sp(i) - r.lo(i) + tol;
+    if (r.eq[i]) continue;
+    const double up = r.hi(i) - sp(i);
+    const double dn = sp(i) - r.lo(i);
+    if (r.n0[i] * r.n0[i] + r.n1[i] * r.n1[i] < kTinyRow2) {  // this cable's tension is fixed by W alone
+      if (up < -tol || dn < -tol) hp.fixed_infeasible = true;
+      continue;
+    }
+    hp.ax[hp.n] = r.n0[i];
+    hp.ay[hp.n] = r.n1[i];
+    hp.b[hp.n++] = up;
+    hp.ax[hp.n] = -r.n0[i];
+    hp.ay[hp.n] = -r.n1[i];
+    hp.b[hp.n++] = dn;
   }
+}
+
+Line hp_line(const HalfPlanes& hp, int j) {
+  return Line{hp.ax[j], hp.ay[j], hp.b[j], j};
+}
+
+Vec2 project(const Line& l) {
+  const double k = l.b / (l.ax * l.ax + l.ay * l.ay);
+  return {l.ax * k, l.ay * k};
+}
+
+// The intersection of two lines, false when (nearly) parallel.
+bool intersect(const Line& l1, const Line& l2, Vec2& x) {
+  const double det = l1.ax * l2.ay - l1.ay * l2.ax;
+  const double scale = std::sqrt((l1.ax * l1.ax + l1.ay * l1.ay) * (l2.ax * l2.ax + l2.ay * l2.ay));
+  if (!(std::fabs(det) > 1e-12 * scale)) return false;
+  x = Vec2((l1.b * l2.ay - l2.b * l1.ay) / det, (l1.ax * l2.b - l2.ax * l1.b) / det);
+  return x.allFinite();
+}
+
+bool satisfies(const Line& l, const Vec2& x, double tol) {
+  return l.ax * x.x() + l.ay * x.y() <= l.b + tol;
 }
 
 struct QpOut {
   bool feasible{false};
   Vec2 lambda{Vec2::Zero()};
-  int vertices{0};
+  int iterations{0};
 };
 
-// Minimum-norm point of {lambda : half-planes, equality lines}.
+struct EqualityLines {
+  Line e[2];
+  int n{0};
+  bool inconsistent{false};
+};
+
+// The independent equality lines n_i . lambda = lo_i - sp_i of the flagged cables (at most 2).
+EqualityLines equality_lines(const Reduced& r, const Tensions& sp, double tol) {
+  EqualityLines el;
+  for (int i = 0; i < kCables; ++i) {
+    if (!r.eq[i]) continue;
+    const Line l{r.n0[i], r.n1[i], r.lo(i) - sp(i), -1};
+    const double n2 = l.ax * l.ax + l.ay * l.ay;
+    if (n2 < kTinyRow2) {
+      if (std::fabs(l.b) > tol) el.inconsistent = true;
+      continue;
+    }
+    if (el.n == 0) {
+      el.e[el.n++] = l;
+    } else if (el.n == 1) {
+      const Line& l0 = el.e[0];
+      const double det = l0.ax * l.ay - l0.ay * l.ax;
+      if (std::fabs(det) > 1e-9 * std::sqrt((l0.ax * l0.ax + l0.ay * l0.ay) * n2)) el.e[el.n++] = l;
+    }
+  }
+  return el;
+}
+
+// Every equality cable, including redundant ones, holds at x.
+bool equalities_hold(const Reduced& r, const Tensions& sp, const Vec2& x, double tol) {
+  for (int i = 0; i < kCables; ++i) {
+    if (r.eq[i] && std::fabs(r.n0[i] * x.x() + r.n1[i] * x.y() - (r.lo(i) - sp(i))) > tol) return false;
+  }
+  return true;
+}
+
+int most_violated(const HalfPlanes& hp, const Vec2& x, double tol) {
+  int p = -1;
+  double worst = tol;
+  for (int j = 0; j < hp.n; ++j) {
+    const double v = hp.ax[j] * x.x() + hp.ay[j] * x.y() - hp.b[j];
+    if (v > worst) {
+      worst = v;
+      p = j;
+    }
+  }
+  return p;
+}
+
+// Exhaustive fallback, bounded (16 projections, 120 vertices, 16 checks each): the optimum is
+// the projection of the origin onto the affine set of its active lines, so it is among these.
+QpOut min_norm_enumerate(const HalfPlanes& hp, const EqualityLines& el, const Reduced& r, const Tensions& sp,
+                         double tol) {
+  QpOut o;
+  double best = kInf;
+  auto consider = [&](const Vec2& c) {
+    const double c2 = c.squaredNorm();
+    if (!(c2 < best) || most_violated(hp, c, tol) >= 0 || !equalities_hold(r, sp, c, tol)) return;
+    best = c2;
+    o.lambda = c;
+    o.feasible = true;
+  };
+  Vec2 x;
+  if (el.n == 2) {
+    if (intersect(el.e[0], el.e[1], x)) consider(x);
+  } else if (el.n == 1) {
+    consider(project(el.e[0]));
+    for (int j = 0; j < hp.n; ++j) {
+      if (intersect(el.e[0], hp_line(hp, j), x)) consider(x);
+    }
+  } else {
+    consider(Vec2::Zero());
+    for (int j = 0; j < hp.n; ++j) {
+      consider(project(hp_line(hp, j)));
+      for (int k = j + 1; k < hp.n; ++k) {
+        if (intersect(hp_line(hp, j), hp_line(hp, k), x)) consider(x);
+      }
+    }
+  }
+  return o;
+}
+
+constexpr int kQpMaxIterations = 40;
+
+// Minimum-norm point of {lambda : half-planes, equality lines}: the dual active-set method of
+// Goldfarb and Idnani in 2-D. Start at the unconstrained optimum (the origin, or the closest
+// point of the equality set); repeatedly add the most violated half-plane p and solve the
+// subproblem on the active lines plus p exactly (its optimum has p active, so it is the
+// projection onto p or a vertex of p with an active line). The cost strictly increases, so no
+// active set repeats; an infeasible subproblem proves the whole polygon empty. Bounded: a
+// rounding stall beyond kQpMaxIterations falls back to the exhaustive enumeration.
 QpOut min_norm_point(const Reduced& r, const Tensions& sp, double tol) {
   QpOut o;
   HalfPlanes hp;
   half_planes(r, sp, tol, hp);
-  // b is relaxed by tol already; the extra tol absorbs rounding of a point computed on a boundary.
-  auto satisfies_all = [&](const Vec2& x) {
-    for (int j = 0; j < hp.n; ++j) {
-      if (hp.a[static_cast<std::size_t>(j)].dot(x) > hp.b[static_cast<std::size_t>(j)] + tol) return false;
-    }
-    return true;
-  };
-  // The polygon's vertices carry the rounding of 16 successive clips: re-solve the optimum on its
-  // active lines (unrelaxed), the exact KKT point, and keep the best feasible candidate.
-  auto polish = [&](const Vec2& x, int eq_row, const Vec2& eq_n, double eq_c) {
-    Vec2 best = x;
-    double best_n2 = kInf;
-    std::array<int, kRows> act{};
-    int na = 0;
-    for (int j = 0; j < hp.n; ++j) {
-      const double slack = hp.b[static_cast<std::size_t>(j)] - tol - hp.a[static_cast<std::size_t>(j)].dot(x);
-      if (slack <= 8.0 * tol && hp.a[static_cast<std::size_t>(j)].squaredNorm() > 1e-28)
-        act[static_cast<std::size_t>(na++)] = j;
-    }
-    auto consider = [&](const Vec2& c) {
-      if (c.allFinite() && c.squaredNorm() < best_n2 && satisfies_all(c)) {
-        best_n2 = c.squaredNorm();
-        best = c;
-      }
-    };
-    auto project = [&](const Vec2& a, double b) { return Vec2(a * (b / a.squaredNorm())); };
-    auto intersect = [&](const Vec2& a1, double b1, const Vec2& a2, double b2) {
-      const double det = a1.x() * a2.y() - a1.y() * a2.x();
-      if (std::fabs(det) <= 1e-12 * a1.norm() * a2.norm()) return Vec2(Vec2::Constant(NAN));
-      return Vec2((b1 * a2.y() - b2 * a1.y()) / det, (a1.x() * b2 - a2.x() * b1) / det);
-    };
-    if (eq_row < 0) {
-      if (satisfies_all(Vec2::Zero())) return Vec2(Vec2::Zero());
-      for (int i = 0; i < na; ++i) {
-        const auto ji = static_cast<std::size_t>(act[static_cast<std::size_t>(i)]);
-        consider(project(hp.a[ji], hp.b[ji] - tol));
-        for (int k = i + 1; k < na; ++k) {
-          const auto jk = static_cast<std::size_t>(act[static_cast<std::size_t>(k)]);
-          consider(intersect(hp.a[ji], hp.b[ji] - tol, hp.a[jk], hp.b[jk] - tol));
-        }
-      }
-    } else {
-      consider(project(eq_n, eq_c));
-      for (int i = 0; i < na; ++i) {
-        const auto ji = static_cast<std::size_t>(act[static_cast<std::size_t>(i)]);
-        consider(intersect(eq_n, eq_c, hp.a[ji], hp.b[ji] - tol));
-      }
-    }
-    return best_n2 < kInf ? best : x;
-  };
-  if (r.n_eq == 0) {
-    // |lambda| = |sigma - sigma_p| <= |sigma| <= this, so the square holds the whole polygon.
-    const double R = 2.0 * std::sqrt(r.lo.cwiseAbs().cwiseMax(r.hi.cwiseAbs()).squaredNorm()) + 1.0;
-    Polygon A;
-    Polygon B;
-    A.n = 4;
-    A.v[0] = Vec2(-R, -R);
-    A.v[1] = Vec2(R, -R);
-    A.v[2] = Vec2(R, R);
-    A.v[3] = Vec2(-R, R);
-    Polygon* cur = &A;
-    Polygon* nxt = &B;
-    for (int j = 0; j < hp.n && cur->n > 0; ++j) {
-      const Vec2& a = hp.a[static_cast<std::size_t>(j)];
-      if (a.squaredNorm() < 1e-28) {  // this cable's tension is fixed by W alone
-        if (hp.b[static_cast<std::size_t>(j)] < 0.0) cur->n = 0;
-        continue;
-      }
-      clip(*cur, a, hp.b[static_cast<std::size_t>(j)], *nxt);
-      Polygon* t = cur;
-      cur = nxt;
-      nxt = t;
-    }
-    o.vertices = cur->n;
-    if (cur->n == 0) return o;
-    o.feasible = true;
-    if (satisfies_all(Vec2::Zero())) {
-      o.lambda.setZero();
+  if (hp.fixed_infeasible) return o;
+  const EqualityLines el = equality_lines(r, sp, tol);
+  if (el.inconsistent) return o;
+  Line act[2];
+  int na = 0;
+  Vec2 x = Vec2::Zero();
+  if (el.n == 2) {
+    if (!intersect(el.e[0], el.e[1], x)) return o;
+    act[0] = el.e[0];
+    act[1] = el.e[1];
+    na = 2;
+  } else if (el.n == 1) {
+    x = project(el.e[0]);
+    act[0] = el.e[0];
+    na = 1;
+  }
+  for (int it = 0; it < kQpMaxIterations; ++it) {
+    o.iterations = it + 1;
+    const int p = most_violated(hp, x, tol);
+    if (p < 0) {
+      o.feasible = equalities_hold(r, sp, x, tol);
+      o.lambda = x;
       return o;
     }
+    const Line P = hp_line(hp, p);
     double best = kInf;
-    for (int i = 0; i < cur->n; ++i) {
-      const Vec2 c =
-          closest_on_segment(cur->v[static_cast<std::size_t>(i)], cur->v[static_cast<std::size_t>((i + 1) % cur->n)]);
-      if (c.squaredNorm() < best) {
-        best = c.squaredNorm();
-        o.lambda = c;
+    Vec2 bx = Vec2::Zero();
+    Line bact[2];
+    int bna = 0;
+    auto consider = [&](const Vec2& c, const Line* a2, int n2) {
+      const double c2 = c.squaredNorm();
+      if (!(c2 < best)) return;
+      best = c2;
+      bx = c;
+      bact[0] = P;
+      bna = 1;
+      for (int i = 0; i < n2; ++i) bact[bna++] = a2[i];
+    };
+    Vec2 c;
+    if (na == 0) {
+      consider(project(P), nullptr, 0);
+    } else if (na == 1) {
+      if (act[0].id >= 0) {
+        c = project(P);
+        if (satisfies(act[0], c, tol)) consider(c, nullptr, 0);
+      }
+      if (intersect(P, act[0], c)) consider(c, &act[0], 1);
+    } else {
+      if (act[0].id >= 0 && act[1].id >= 0) {
+        c = project(P);
+        if (satisfies(act[0], c, tol) && satisfies(act[1], c, tol)) consider(c, nullptr, 0);
+      }
+      // Keeping act[k] and dropping the other (never an equality line).
+      for (int k = 0; k < 2; ++k) {
+        const Line& other = act[1 - k];
+        if (other.id < 0) continue;
+        if (intersect(P, act[k], c) && satisfies(other, c, tol)) consider(c, &act[k], 1);
       }
     }
-    o.lambda = polish(o.lambda, -1, Vec2::Zero(), 0.0);
-    return o;
+    if (!(best < kInf)) return o;  // the subproblem, hence the polygon, is empty
+    x = bx;
+    na = bna;
+    act[0] = bact[0];
+    if (na == 2) act[1] = bact[1];
   }
-  // Equality cables: n_e . lambda = c_e.
-  int e0 = -1;
-  int e1 = -1;
-  for (int i = 0; i < kCables; ++i) {
-    if (!r.eq[static_cast<std::size_t>(i)]) continue;
-    const double c = r.lo(i) - sp(i);
-    const Vec2 n = r.N.row(i).transpose();
-    if (n.squaredNorm() < 1e-28) {
-      if (std::fabs(c) > tol) return o;
-      continue;
-    }
-    if (e0 < 0) {
-      e0 = i;
-    } else if (e1 < 0) {
-      const Vec2 n0 = r.N.row(e0).transpose();
-      const double det = n0.x() * n.y() - n0.y() * n.x();
-      if (std::fabs(det) > 1e-9 * n0.norm() * n.norm()) e1 = i;
-    }
-  }
-  Vec2 x = Vec2::Zero();
-  if (e0 >= 0 && e1 < 0) {
-    // A line (all equality lines parallel to it must coincide): the segment inside the others.
-    const Vec2 n0 = r.N.row(e0).transpose();
-    const double nn = n0.norm();
-    const Vec2 x0 = n0 * ((r.lo(e0) - sp(e0)) / (nn * nn));
-    const Vec2 d(-n0.y() / nn, n0.x() / nn);
-    double tlo = -kInf;
-    double thi = kInf;
-    for (int j = 0; j < hp.n; ++j) {
-      const double ad = hp.a[static_cast<std::size_t>(j)].dot(d);
-      const double rhs = hp.b[static_cast<std::size_t>(j)] - hp.a[static_cast<std::size_t>(j)].dot(x0);
-      if (std::fabs(ad) < 1e-14) {
-        if (rhs < 0.0) return o;
-      } else if (ad > 0.0) {
-        thi = std::fmin(thi, rhs / ad);
-      } else {
-        tlo = std::fmax(tlo, rhs / ad);
-      }
-    }
-    if (tlo > thi) return o;
-    x = x0 + d * std::fmin(thi, std::fmax(tlo, 0.0));
-    x = polish(x, e0, n0, r.lo(e0) - sp(e0));
-    o.vertices = 2;
-  } else if (e1 >= 0) {
-    Eigen::Matrix2d A;
-    A.row(0) = r.N.row(e0);
-    A.row(1) = r.N.row(e1);
-    x = A.inverse() * Vec2(r.lo(e0) - sp(e0), r.lo(e1) - sp(e1));
-    o.vertices = 1;
-  }
-  for (int i = 0; i < kCables; ++i) {  // every equality, including redundant ones
-    if (!r.eq[static_cast<std::size_t>(i)]) continue;
-    if (std::fabs(r.N.row(i).dot(x) - (r.lo(i) - sp(i))) > tol) return o;
-  }
-  if (!satisfies_all(x)) return o;
-  o.feasible = true;
-  o.lambda = x;
-  return o;
+  return min_norm_enumerate(hp, el, r, sp, tol);
 }
 
 // ---- a 3-variable LP: maximize x(2) s.t. G_j . x <= b_j, E_k . x = e_k ----
 
 struct Lp3 {
-  std::array<Vec3, kRows + 2> G;
-  std::array<double, kRows + 2> b{};
+  double gx[kRows + 2];
+  double gy[kRows + 2];
+  double gz[kRows + 2];
+  double b[kRows + 2];
   int m{0};
-  std::array<Vec3, kCables> E;
-  std::array<double, kCables> e{};
+  Vec3 E[kCables];
+  double e[kCables];
   int k{0};
 };
 
@@ -306,60 +398,62 @@ struct Lp3Out {
   bool optimal{false};
 };
 
-// Primal active-set method from a feasible x0. Each step either moves along the projection of
-// the objective onto the active constraints' null space until a new constraint blocks, or drops
-// the active constraint with the most negative multiplier. Bounded by max_it.
+// Primal active-set method from a feasible x0 (at most 3 active rows, so every step is closed
+// form: the direction is the objective projected on one plane or the edge of two, the
+// multipliers at a vertex come from cross products). Each step either moves until a new
+// constraint blocks or drops the active constraint with the most negative multiplier.
+// Bounded by max_it.
 Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
   Lp3Out o;
   o.x = x0;
-  const Vec3 c(0.0, 0.0, 1.0);
-  std::array<int, 3> act{};  // >= 0: inequality index, < 0: equality -(k + 1)
+  int act[3] = {0, 0, 0};  // >= 0: inequality index, < 0: equality -(k + 1)
+  Vec3 ga[3];              // the active rows
   int na = 0;
-  std::array<Vec3, 3> q;  // orthonormal basis of the active rows
-
-  auto row = [&](int id) -> const Vec3& {
-    return id >= 0 ? lp.G[static_cast<std::size_t>(id)] : lp.E[static_cast<std::size_t>(-id - 1)];
-  };
-  auto rebuild = [&]() {
-    int nq = 0;
-    for (int i = 0; i < na; ++i) {
-      Vec3 v = row(act[static_cast<std::size_t>(i)]);
-      for (int j = 0; j < nq; ++j) v -= q[static_cast<std::size_t>(j)].dot(v) * q[static_cast<std::size_t>(j)];
-      q[static_cast<std::size_t>(nq++)] = v.normalized();
-    }
-  };
+  auto row = [&](int id) { return id >= 0 ? Vec3(lp.gx[id], lp.gy[id], lp.gz[id]) : lp.E[-id - 1]; };
   auto independent = [&](const Vec3& g) {
-    Vec3 v = g;
-    for (int j = 0; j < na; ++j) v -= q[static_cast<std::size_t>(j)].dot(v) * q[static_cast<std::size_t>(j)];
-    return v.norm() > 1e-9 * g.norm();
+    const double gn = g.norm();
+    if (na == 0) return gn > 0.0;
+    if (na == 1) return ga[0].cross(g).norm() > 1e-9 * ga[0].norm() * gn;
+    if (na == 2) {
+      const Vec3 c = ga[0].cross(ga[1]);
+      return std::fabs(c.dot(g)) > 1e-9 * c.norm() * gn;
+    }
+    return false;
   };
   auto add = [&](int id) {
-    act[static_cast<std::size_t>(na++)] = id;
-    rebuild();
+    ga[na] = row(id);
+    act[na++] = id;
   };
   for (int i = 0; i < lp.k && na < 3; ++i) {
-    if (independent(lp.E[static_cast<std::size_t>(i)])) add(-i - 1);
+    if (independent(lp.E[i])) add(-i - 1);
   }
   for (int j = 0; j < lp.m && na < 3; ++j) {
-    const Vec3& g = lp.G[static_cast<std::size_t>(j)];
-    const double slack = lp.b[static_cast<std::size_t>(j)] - g.dot(o.x);
-    if (slack <= 1e-12 * (1.0 + std::fabs(lp.b[static_cast<std::size_t>(j)])) && independent(g)) add(j);
+    const Vec3 g = row(j);
+    const double slack = lp.b[j] - g.dot(o.x);
+    if (slack <= 1e-12 * (1.0 + std::fabs(lp.b[j])) && independent(g)) add(j);
   }
   for (int it = 0; it < max_it; ++it) {
     o.iterations = it + 1;
-    Vec3 d = c;
-    for (int j = 0; j < na; ++j) d -= q[static_cast<std::size_t>(j)].dot(d) * q[static_cast<std::size_t>(j)];
+    // The objective e_z projected on the null space of the active rows.
+    Vec3 d(0.0, 0.0, 1.0);
+    if (na == 1) {
+      d -= (ga[0].z() / ga[0].squaredNorm()) * ga[0];
+    } else if (na == 2) {
+      const Vec3 t = ga[0].cross(ga[1]);
+      d = t * (t.z() / t.squaredNorm());
+    } else if (na == 3) {
+      d.setZero();
+    }
     if (d.norm() > 1e-12) {
       double tmin = kInf;
       int jmin = -1;
       for (int j = 0; j < lp.m; ++j) {
+        const double gd = lp.gx[j] * d.x() + lp.gy[j] * d.y() + lp.gz[j] * d.z();
+        if (gd <= 1e-14 * std::sqrt(lp.gx[j] * lp.gx[j] + lp.gy[j] * lp.gy[j] + lp.gz[j] * lp.gz[j])) continue;
         bool is_active = false;
-        for (int i = 0; i < na; ++i) is_active = is_active || act[static_cast<std::size_t>(i)] == j;
+        for (int i = 0; i < na; ++i) is_active = is_active || act[i] == j;
         if (is_active) continue;
-        const Vec3& g = lp.G[static_cast<std::size_t>(j)];
-        const double gd = g.dot(d);
-        if (gd <= 1e-14 * g.norm()) continue;
-        const double t = std::fmax(0.0, (lp.b[static_cast<std::size_t>(j)] - g.dot(o.x)) / gd);
+        const double t = std::max(0.0, (lp.b[j] - (lp.gx[j] * o.x.x() + lp.gy[j] * o.x.y() + lp.gz[j] * o.x.z())) / gd);
         if (t < tmin) {
           tmin = t;
           jmin = j;
@@ -370,41 +464,54 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
       add(jmin);
       continue;
     }
-    // c lies in the span of the active rows: c = A^T mu.
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    for (int i = 0; i < na; ++i) A.row(i) = row(act[static_cast<std::size_t>(i)]).transpose();
-    // Least squares on the active rows (exact: c is in their span); unused rows padded by identity.
-    const Eigen::Matrix3d AAt = A * A.transpose();
-    Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
-    M.topLeftCorner(na, na) = AAt.topLeftCorner(na, na);
-    Vec3 rhs = Vec3::Zero();
-    rhs.head(na) = (A * c).head(na);
-    const Vec3 mu = M.partialPivLu().solve(rhs);
+    // e_z lies in the span of the active rows: e_z = sum mu_i g_i.
+    double mu[3] = {0.0, 0.0, 0.0};
+    if (na == 1) {
+      mu[0] = ga[0].z() / ga[0].squaredNorm();
+    } else if (na == 2) {
+      // Least squares on the 2 rows (exact: e_z is in their span).
+      const double a00 = ga[0].squaredNorm();
+      const double a01 = ga[0].dot(ga[1]);
+      const double a11 = ga[1].squaredNorm();
+      const double det = a00 * a11 - a01 * a01;
+      mu[0] = (a11 * ga[0].z() - a01 * ga[1].z()) / det;
+      mu[1] = (a00 * ga[1].z() - a01 * ga[0].z()) / det;
+    } else {
+      const Vec3 c0 = ga[1].cross(ga[2]);
+      const Vec3 c1 = ga[2].cross(ga[0]);
+      const Vec3 c2 = ga[0].cross(ga[1]);
+      const double det = ga[0].dot(c0);
+      mu[0] = c0.z() / det;
+      mu[1] = c1.z() / det;
+      mu[2] = c2.z() / det;
+    }
     int drop = -1;
     double worst = -1e-12;
     for (int i = 0; i < na; ++i) {
-      if (act[static_cast<std::size_t>(i)] < 0) continue;  // equalities stay
-      if (mu(i) < worst) {
-        worst = mu(i);
+      if (act[i] < 0) continue;  // equalities stay
+      if (mu[i] < worst) {
+        worst = mu[i];
         drop = i;
       }
     }
     if (drop < 0) {
       o.optimal = true;
       if (na == 3) {  // re-solve the vertex from its 3 rows: the walk's steps carry rounding
-        Vec3 rhs3;
-        for (int i = 0; i < 3; ++i) {
-          const int id = act[static_cast<std::size_t>(i)];
-          rhs3(i) = id >= 0 ? lp.b[static_cast<std::size_t>(id)] : lp.e[static_cast<std::size_t>(-id - 1)];
-        }
-        const Vec3 xv = A.partialPivLu().solve(rhs3);
+        double rhs[3];
+        for (int i = 0; i < 3; ++i) rhs[i] = act[i] >= 0 ? lp.b[act[i]] : lp.e[-act[i] - 1];
+        const Vec3 c0 = ga[1].cross(ga[2]);
+        const Vec3 c1 = ga[2].cross(ga[0]);
+        const Vec3 c2 = ga[0].cross(ga[1]);
+        const Vec3 xv = (rhs[0] * c0 + rhs[1] * c1 + rhs[2] * c2) / ga[0].dot(c0);
         if (xv.allFinite()) o.x = xv;
       }
       return o;
     }
-    for (int i = drop; i + 1 < na; ++i) act[static_cast<std::size_t>(i)] = act[static_cast<std::size_t>(i) + 1];
+    for (int i = drop; i + 1 < na; ++i) {
+      act[i] = act[i + 1];
+      ga[i] = ga[i + 1];
+    }
     --na;
-    rebuild();
   }
   return o;
 }
@@ -423,18 +530,23 @@ MarginOut margin(const Reduced& r, const Tensions& sp, const Vec2& lambda0, doub
   MarginOut out;
   Lp3 lp;
   for (int i = 0; i < kCables; ++i) {
-    const double si = r.s(i);
-    const Vec2 n = r.N.row(i).transpose() / si;  // d tau_i / d lambda
-    const double tp = sp(i) / si;
-    if (r.eq[static_cast<std::size_t>(i)]) {
-      lp.E[static_cast<std::size_t>(lp.k)] = Vec3(n.x(), n.y(), 0.0);
-      lp.e[static_cast<std::size_t>(lp.k++)] = r.lo(i) / si - tp;
+    const double si = r.inv_s(i);
+    const double ux = r.n0[i] * si;  // d tau_i / d lambda
+    const double uy = r.n1[i] * si;
+    const double tp = sp(i) * si;
+    if (r.eq[i]) {
+      lp.E[lp.k] = Vec3(ux, uy, 0.0);
+      lp.e[lp.k++] = r.lo(i) * si - tp;
       continue;
     }
-    lp.G[static_cast<std::size_t>(lp.m)] = Vec3(n.x(), n.y(), 1.0);
-    lp.b[static_cast<std::size_t>(lp.m++)] = r.hi(i) / si - tp;
-    lp.G[static_cast<std::size_t>(lp.m)] = Vec3(-n.x(), -n.y(), 1.0);
-    lp.b[static_cast<std::size_t>(lp.m++)] = tp - r.lo(i) / si;
+    lp.gx[lp.m] = ux;
+    lp.gy[lp.m] = uy;
+    lp.gz[lp.m] = 1.0;
+    lp.b[lp.m++] = r.hi(i) * si - tp;
+    lp.gx[lp.m] = -ux;
+    lp.gy[lp.m] = -uy;
+    lp.gz[lp.m] = 1.0;
+    lp.b[lp.m++] = tp - r.lo(i) * si;
   }
   if (lp.m == 0) {  // every cable fixed: nothing to shrink
     out.eps = 0.0;
@@ -442,14 +554,10 @@ MarginOut margin(const Reduced& r, const Tensions& sp, const Vec2& lambda0, doub
     return out;
   }
   double eps0 = kInf;
-  for (int j = 0; j < lp.m; ++j) {
-    const Vec3& g = lp.G[static_cast<std::size_t>(j)];
-    eps0 = std::fmin(eps0, lp.b[static_cast<std::size_t>(j)] - g.head<2>().dot(lambda0));
-  }
+  for (int j = 0; j < lp.m; ++j) eps0 = std::min(eps0, lp.b[j] - lp.gx[j] * lambda0.x() - lp.gy[j] * lambda0.y());
   double eq_violation = 0.0;
   for (int i = 0; i < lp.k; ++i) {
-    eq_violation = std::fmax(eq_violation, std::fabs(lp.E[static_cast<std::size_t>(i)].head<2>().dot(lambda0) -
-                                                     lp.e[static_cast<std::size_t>(i)]));
+    eq_violation = std::max(eq_violation, std::fabs(lp.E[i].head<2>().dot(lambda0) - lp.e[i]));
   }
   if (eq_violation > tol) {  // inconsistent equality cables: no eps at all; report how far off
     out.eps = -eq_violation;
@@ -466,38 +574,28 @@ MarginOut margin(const Reduced& r, const Tensions& sp, const Vec2& lambda0, doub
 
 // A point on the equality set to start the margin LP from when the QP is infeasible.
 Vec2 equality_start(const Reduced& r, const Tensions& sp) {
-  int e0 = -1;
-  for (int i = 0; i < kCables; ++i) {
-    if (!r.eq[static_cast<std::size_t>(i)] || r.N.row(i).squaredNorm() < 1e-28) continue;
-    const Vec2 n = r.N.row(i).transpose();
-    const double c = r.lo(i) - sp(i);
-    if (e0 < 0) {
-      e0 = i;
-      continue;
-    }
-    const Vec2 n0 = r.N.row(e0).transpose();
-    const double det = n0.x() * n.y() - n0.y() * n.x();
-    if (std::fabs(det) > 1e-9 * n0.norm() * n.norm()) {
-      Eigen::Matrix2d A;
-      A.row(0) = n0.transpose();
-      A.row(1) = n.transpose();
-      return A.inverse() * Vec2(r.lo(e0) - sp(e0), c);
-    }
-  }
-  if (e0 < 0) return Vec2::Zero();
-  const Vec2 n0 = r.N.row(e0).transpose();
-  return n0 * ((r.lo(e0) - sp(e0)) / n0.squaredNorm());
+  const EqualityLines el = equality_lines(r, sp, kInf);
+  Vec2 x = Vec2::Zero();
+  if (el.n == 2 && intersect(el.e[0], el.e[1], x)) return x;
+  if (el.n >= 1) return project(el.e[0]);
+  return Vec2::Zero();
 }
 
 Tensions to_tau(const Reduced& r, const Tensions& sigma, const OtdProblem& p, double tol) {
-  Tensions tau = sigma.cwiseQuotient(r.s);
+  Tensions tau = sigma.cwiseProduct(r.inv_s);
   // Rounding snap only (|excess| <= tol): anything larger would be a clipped remainder.
   for (int i = 0; i < kCables; ++i) {
     if (tau(i) < p.tau_min(i) && tau(i) >= p.tau_min(i) - tol) tau(i) = p.tau_min(i);
     if (tau(i) > p.tau_max(i) && tau(i) <= p.tau_max(i) + tol) tau(i) = p.tau_max(i);
-    if (r.eq[static_cast<std::size_t>(i)]) tau(i) = p.tau_min(i);
+    if (r.eq[i]) tau(i) = p.tau_min(i);
   }
   return tau;
+}
+
+Tensions sigma_of(const Reduced& r, const Tensions& sp, const Vec2& lambda) {
+  Tensions s;
+  for (int i = 0; i < kCables; ++i) s(i) = sp(i) + r.n0[i] * lambda.x() + r.n1[i] * lambda.y();
+  return s;
 }
 
 }  // namespace
@@ -522,14 +620,13 @@ OtdResult solve_otd(const OtdProblem& p) noexcept {
   const double tol_s = tol * r.s.maxCoeff();
   const Tensions sp = particular(r, p.h);
   const QpOut qp = min_norm_point(r, sp, tol_s);
-  res.polygon_vertices = qp.vertices;
   const Vec2 start = qp.feasible ? qp.lambda : equality_start(r, sp);
   const MarginOut m = margin(r, sp, start, tol);
   res.margin_N = m.eps;
   res.lp_iterations = m.iterations;
   res.margin_exact = m.exact;
   if (qp.feasible) {
-    res.tau = to_tau(r, sp + r.N * qp.lambda, p, tol);
+    res.tau = to_tau(r, sigma_of(r, sp, qp.lambda), p, tol);
     res.status = OtdStatus::Ok;
     return res;
   }
@@ -543,21 +640,30 @@ OtdResult solve_otd(const OtdProblem& p) noexcept {
   const Tensions dsp = sp - sref;
   Lp3 lp;
   for (int i = 0; i < kCables; ++i) {
-    const Vec2 n = r.N.row(i).transpose();
-    if (r.eq[static_cast<std::size_t>(i)]) {
-      lp.E[static_cast<std::size_t>(lp.k)] = Vec3(n.x(), n.y(), dsp(i));
-      lp.e[static_cast<std::size_t>(lp.k++)] = r.lo(i) - sref(i);
+    const double nx = r.n0[i];
+    const double ny = r.n1[i];
+    if (r.eq[i]) {
+      lp.E[lp.k] = Vec3(nx, ny, dsp(i));
+      lp.e[lp.k++] = r.lo(i) - sref(i);
       continue;
     }
-    lp.G[static_cast<std::size_t>(lp.m)] = Vec3(n.x(), n.y(), dsp(i));
-    lp.b[static_cast<std::size_t>(lp.m++)] = r.hi(i) - sref(i);
-    lp.G[static_cast<std::size_t>(lp.m)] = Vec3(-n.x(), -n.y(), -dsp(i));
-    lp.b[static_cast<std::size_t>(lp.m++)] = sref(i) - r.lo(i);
+    lp.gx[lp.m] = nx;
+    lp.gy[lp.m] = ny;
+    lp.gz[lp.m] = dsp(i);
+    lp.b[lp.m++] = r.hi(i) - sref(i);
+    lp.gx[lp.m] = -nx;
+    lp.gy[lp.m] = -ny;
+    lp.gz[lp.m] = -dsp(i);
+    lp.b[lp.m++] = sref(i) - r.lo(i);
   }
-  lp.G[static_cast<std::size_t>(lp.m)] = Vec3(0.0, 0.0, 1.0);
-  lp.b[static_cast<std::size_t>(lp.m++)] = 1.0;
-  lp.G[static_cast<std::size_t>(lp.m)] = Vec3(0.0, 0.0, -1.0);
-  lp.b[static_cast<std::size_t>(lp.m++)] = 0.0;
+  lp.gx[lp.m] = 0.0;
+  lp.gy[lp.m] = 0.0;
+  lp.gz[lp.m] = 1.0;
+  lp.b[lp.m++] = 1.0;
+  lp.gx[lp.m] = 0.0;
+  lp.gy[lp.m] = 0.0;
+  lp.gz[lp.m] = -1.0;
+  lp.b[lp.m++] = 0.0;
   const Lp3Out o = lp3_maximize_z(lp, Vec3(qref.lambda.x(), qref.lambda.y(), 0.0), kLpMaxIterations);
   res.lp_iterations += o.iterations;
   res.margin_exact = res.margin_exact && o.optimal;
@@ -566,8 +672,9 @@ OtdResult solve_otd(const OtdProblem& p) noexcept {
   const double s = std::fmin(1.0, std::fmax(0.0, o.x.z() * (1.0 - 1e-9)));
   res.scale = s;
   res.h_used = p.h_ref + s * (p.h - p.h_ref);
-  const QpOut qs = min_norm_point(r, sref + s * dsp, 0.25 * tol_s);
-  res.tau = to_tau(r, sref + s * dsp + r.N * (qs.feasible ? qs.lambda : Vec2(o.x.head<2>())), p, tol);
+  const Tensions ss = sref + s * dsp;
+  const QpOut qs = min_norm_point(r, ss, 0.25 * tol_s);
+  res.tau = to_tau(r, sigma_of(r, ss, qs.feasible ? qs.lambda : Vec2(o.x.head<2>())), p, tol);
   res.status = OtdStatus::Scaled;
   return res;
 }
