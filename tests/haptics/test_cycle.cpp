@@ -313,6 +313,15 @@ TEST(ContactSet, ValidationRejectsAndCounts) {
   EXPECT_EQ(inbox.offer(w, mt), Reject::kTooMany);
   EXPECT_EQ(inbox.rejected(), 5U);
   EXPECT_EQ(inbox.last_good().seq, 5U);  // the last good set is kept
+  // A gap within the VEM's contact margin is a negative penetration; beyond max_gap_m it is bad.
+  ContactSet gap = sole_set(rigid_floor(), -0.01);
+  gap.seq = 9;
+  to_wire(gap, ws, w);
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kNone);
+  gap = sole_set(rigid_floor(), -0.06);
+  gap.seq = 10;
+  to_wire(gap, ws, w);
+  EXPECT_EQ(inbox.offer(w, mt), Reject::kBadPenetration);
 }
 
 // A restarted VEM counts seq from 0 again. GIVEN a stream that reached seq 50, WHEN the VEM
@@ -406,4 +415,102 @@ TEST(VemWatchdog, RestartedVemIsAdoptedAndTheResetAccepted) {
   EXPECT_TRUE(reset_done);
   EXPECT_EQ(foot.watchdog().state(), VemState::kLive);
   EXPECT_EQ(inbox.last_good().seq, 49U);  // 50 sets of the new stream, the first two held
+}
+
+// GIVEN a selection held in G_PF (z, roll, pitch in admittance) on a platform that yaws 1 mrad per
+// cycle THEN Pi_G changes every cycle but that is no class switch: no blend, no transfer; a real
+// switch (the selection itself) blends.
+TEST(Hybrid, GivenARotatingPlatformWhenItsSelectionIsUnchangedThenNoBlendRestarts) {
+  HybridController hc;
+  HybridInput in;
+  Vec6 s;
+  s << 0, 0, 1, 1, 1, 0;
+  int blending = 0;
+  for (int k = 0; k < 200; ++k) {
+    const Mat3 Q = Eigen::AngleAxisd(1e-3 * k, Vec3::UnitZ()).toRotationMatrix();
+    const Mat6 Qo = block_rotation(Q);
+    in.Pi_G = Qo * Mat6(s.asDiagonal()) * Qo.transpose();
+    in.Q = Q;
+    blending += hc.step(in).blending ? 1 : 0;
+  }
+  EXPECT_EQ(blending, 0);
+  in.Pi_G.setZero();  // the foot lifts: all null force
+  EXPECT_TRUE(hc.step(in).blending);
+}
+
+// GIVEN admittance on z with a 1 mm penetration, a 500 N push and a penetration wrench of 999 N
+// THEN the output is the PID on the pose error plus the measured action fed forward (hand
+// computed); the penetration wrench enters with adm_h_p_scale (0 shipped, 1 the seed's law).
+TEST(Hybrid, AdmittanceFeedsTheMeasuredActionForwardNotThePenetrationWrench) {
+  for (const double hp_scale : {0.0, 1.0}) {
+    HybridGains g;
+    g.adm_h_p_scale = hp_scale;
+    HybridController hc(g);
+    HybridInput in;
+    in.Pi_G(2, 2) = 1.0;
+    in.pose_err_G(2) = 1e-3;
+    in.h_a_G(2) = -500.0;
+    in.h_p_G(2) = 999.0;
+    in.h_r_G(2) = 999.0;
+    in.dt_s = 1e-3;
+    const double fz = hc.step(in).h_o_ft_G(2);
+    const double want =
+        g.kp_pos(2) * 1e-3 + g.ki_pos(2) * 1e-3 * 1e-3 + hp_scale * 999.0 + g.adm_action_ff * 500.0 + g.k_h * -500.0;
+    EXPECT_NEAR(fz, want, 1e-9) << "h_p scale " << hp_scale;
+  }
+}
+
+// GIVEN null force pushing the plate down with the foot (h_o = (kp_wr + k_h) h_a) WHEN the
+// selection switches to admittance THEN the output leaves the null-force value by at most the
+// transfer rate per cycle (plus the PID's own change) and reaches the admittance law: the
+// transferred difference is released, not left in the PID integrator.
+TEST(Hybrid, GivenASwitchIntoAdmittanceThenTheTransferIsReleasedAtItsBoundedRate) {
+  HybridGains g;
+  g.blend_s = 1e-3;  // isolate the transfer from the blend
+  HybridController hc(g);
+  HybridInput in;
+  in.h_a_G(2) = -400.0;
+  in.dt_s = 1e-3;
+  double prev = hc.step(in).h_o_ft_G(2);
+  EXPECT_NEAR(prev, (g.kp_wr(2) + g.k_h) * -400.0 + g.ki_wr(2) * 1e-3 * -400.0, 1e-9);
+  in.Pi_G(2, 2) = 1.0;
+  double max_step = 0.0;
+  double fz = prev;
+  for (int k = 0; k < 200; ++k) {
+    fz = hc.step(in).h_o_ft_G(2);
+    if (k > 0) max_step = std::max(max_step, std::abs(fz - prev));
+    prev = fz;
+  }
+  EXPECT_LE(max_step, g.xfer_rate_N_s * 1e-3 + 1e-9);
+  // Admittance at zero pose error: the action fed forward, less the anti-stick share.
+  EXPECT_NEAR(fz, g.adm_action_ff * 400.0 + g.k_h * -400.0, 1e-9);
+}
+
+// GIVEN a foot pushing 500 N on a rigid floor (mu_s 0.6) WHEN the platform is moved 2 mm in x
+// from where the contact began THEN the stick proxy pulls it back with kp x 2 mm (hand computed);
+// moved 0.2 m the spring would exceed the cone: the force is mu_s x push and the anchor is
+// dragged along (sliding), so that moving back 1 mm only relaxes the spring by kp x 1 mm.
+TEST(Stick, StaticFrictionHoldsTheSoleWithinTheConeAndSlidesBeyondIt) {
+  FootCycleConfig cfg;
+  FootHaptics foot(0, cfg);
+  ContactSet s = sole_set(rigid_floor(), 0.0, 4);
+  s.foot = 0;
+  s.seq = 1;
+  PlatformState st;
+  st.h_a_PF(2) = -500.0;
+  const double dt = 1e-3;
+  (void)foot.step(0.0, &s, st, Vec6::Zero(), dt);
+  st.p_G.x() = 0.002;
+  const FootCycleOutput& o = foot.step(dt, nullptr, st, Vec6::Zero(), dt);
+  ASSERT_TRUE(o.selection.pushing);
+  EXPECT_NEAR(o.h_stick_G(0), -cfg.stick.kp(0) * 0.002, 1e-9);
+  EXPECT_FALSE(o.sliding);
+  st.p_G.x() = 0.2;
+  const FootCycleOutput& o2 = foot.step(2 * dt, nullptr, st, Vec6::Zero(), dt);
+  EXPECT_TRUE(o2.sliding);
+  EXPECT_NEAR(o2.h_stick_G.head<3>().norm(), rigid_floor().mu_s * 500.0, 1e-9);
+  st.p_G.x() = 0.199;
+  const FootCycleOutput& o3 = foot.step(3 * dt, nullptr, st, Vec6::Zero(), dt);
+  EXPECT_FALSE(o3.sliding);
+  EXPECT_NEAR(o3.h_stick_G(0), -(rigid_floor().mu_s * 500.0 - cfg.stick.kp(0) * 0.001), 1e-6);
 }

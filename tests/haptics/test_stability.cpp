@@ -253,7 +253,8 @@ TEST(Stability, LandingWithVemDelay) {
     for (int k = 0; k < 3000; ++k) {
       const double t = k * dt;
       if (k % 10 == 0) {
-        ContactSet s = sole_set(rigid_floor(), std::max(0.0, -z), z <= 0.0 ? 4 : 0);
+        // As the VEM sends them: from its contact margin (10 mm) on, the gap as a negative depth.
+        ContactSet s = sole_set(rigid_floor(), -z, z <= 0.01 ? 4 : 0);
         s.seq = ++seq;
         s.foot = 1;
         s.stamp_ns = static_cast<std::int64_t>(std::llround(t * 1e9));

@@ -479,3 +479,19 @@ TEST(Vem, MaterialsAndSetsOverDdsLoopback) {
   EXPECT_EQ(left.last_good().material.id, 2);
   EXPECT_GT(right.last_good().count, 0);
 }
+
+// GIVEN the sole 4 mm above the floor (inside the 10 mm contact margin) THEN the set carries the
+// sole's points with the gap as a negative penetration (-4 mm), which the host's validation
+// accepts; 15 mm above, beyond the margin, the set is empty.
+TEST(Vem, GivenTheSoleWithinTheContactMarginThenItsPointsCarryTheGapAsANegativePenetration) {
+  VemConfig cfg;
+  Vem vem(shipped("floor.yaml"), cfg);
+  const VemOutput& o = vem.step(0, feet(pose(Vec3(0, 0.15, 0.004)), kAir), kI);
+  ASSERT_GT(o.current[0].count, 0);
+  for (int i = 0; i < o.current[0].count; ++i) {
+    EXPECT_NEAR(o.current[0].points[static_cast<std::size_t>(i)].penetration_m, -0.004, 1e-9) << i;
+    EXPECT_NEAR(o.current[0].points[static_cast<std::size_t>(i)].q_PF.z(), cfg.foot[0].lo_PF.z(), 1e-9) << i;
+  }
+  const VemOutput& far = vem.step(5 * kMs, feet(pose(Vec3(0, 0.15, 0.015)), kAir), kI);
+  EXPECT_EQ(far.current[0].count, 0);
+}

@@ -105,7 +105,7 @@ Reject validate(const cdli_haptics_msg_ContactSet& wire, const MaterialTable& ma
     if (std::abs(t.norm() - 1.0) > limits.unit_tol || std::abs(t.dot(nn)) > limits.unit_tol) {
       return Reject::kBadTangent;
     }
-    if (b < 0.0 || b > limits.max_penetration_m) return Reject::kBadPenetration;
+    if (b < -limits.max_gap_m || b > limits.max_penetration_m) return Reject::kBadPenetration;
     if (q.norm() > limits.max_point_distance_m) return Reject::kOutOfRange;
   }
   const Material* m = materials.find(wire.material_id);

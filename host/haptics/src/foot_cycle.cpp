@@ -2,6 +2,8 @@
 #include "cdli/haptics/foot_cycle.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <algorithm>
 
 namespace cdli::haptics {
 
@@ -14,7 +16,9 @@ Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen) {
     row.head<3>() = c.points[k].n_PF;
     row.tail<3>() = c.points[k].q_PF.cross(c.points[k].n_PF);
     JtJ += row * row.transpose();
-    Jtb += row * pen[k].depth_m;
+    // Signed: a margin point's gap is closed as a penetration is (only where the selection puts
+    // the DOF in admittance, i.e. while the foot pushes toward the object).
+    Jtb += row * pen[k].signed_m;
   }
   // The tiny ridge picks the least-norm displacement along the directions the contacts leave free.
   JtJ += 1e-9 * (JtJ.trace() + 1.0) * Mat6::Identity();
@@ -86,14 +90,62 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   } else {
     holding_ = false;
   }
+  Vec6 twist;
+  twist << st.v_G, st.w_G;
+  o.h_stick_G.setZero();
+  o.sliding = false;
+  const double push_N = std::max(0.0, -o.selection.n_mean_PF.dot(st.h_a_PF.head<3>()));
+  if (cfg_.stick.on && o.selection.pushing && contacts_.count > 0 && set_.material.mu_s > 0.0) {
+    if (!sticking_) {
+      sticking_ = true;
+      stick_p_G_ = st.p_G;
+      stick_Q_ = st.Q;
+    }
+    // The anchor rides on the washout's belt.
+    const Vec6 td = twist_d_G * o.vem.motion_scale;
+    stick_p_G_ += td.head<3>() * dt_s;
+    const Vec3 dth = td.tail<3>() * dt_s;
+    if (dth.norm() > 0.0) stick_Q_ = Eigen::AngleAxisd(dth.norm(), dth.normalized()).toRotationMatrix() * stick_Q_;
+    // The friction DOFs: constrained by the FOP, not held by admittance.
+    const Mat6 S = o.selection.Pio_G - o.selection.Pi_G;
+    Vec6 e;
+    e.head<3>() = stick_p_G_ - st.p_G;
+    const Eigen::AngleAxisd aa(stick_Q_ * st.Q.transpose());
+    e.tail<3>() = aa.angle() * aa.axis();
+    const Vec6 es = S * e;
+    Vec6 h = S * (cfg_.stick.kp.cwiseProduct(es) - cfg_.stick.kd.cwiseProduct(S * twist));
+    const double f_max = set_.material.mu_s * push_N;
+    const double m_max = f_max * cfg_.stick.r_torsion_m;
+    const double f = h.head<3>().norm();
+    const double m = h.tail<3>().norm();
+    if (f > f_max) {
+      h.head<3>() *= f_max / f;
+      // Drag the anchor so that the spring alone sits on the cone.
+      const double ks = std::max(cfg_.stick.kp(0), 1e-9);
+      const double el = es.head<3>().norm();
+      if (el * ks > f_max && el > 0.0) stick_p_G_ -= es.head<3>() * (1.0 - f_max / (el * ks));
+      o.sliding = true;
+    }
+    if (m > m_max) {
+      h.tail<3>() *= m_max / m;
+      const double kr = std::max(cfg_.stick.kp(5), 1e-9);
+      const double er = es.tail<3>().norm();
+      if (er * kr > m_max && er > 0.0) {
+        const Vec3 back = es.tail<3>() * (1.0 - m_max / (er * kr));
+        stick_Q_ = Eigen::AngleAxisd(back.norm(), back.normalized()).toRotationMatrix().transpose() * stick_Q_;
+      }
+      o.sliding = true;
+    }
+    o.h_stick_G = h;
+  } else {
+    sticking_ = false;
+  }
   HybridInput in;
   in.Pi_G = Pi_G;
   in.pose_err_G = o.pose_err_G;
-  Vec6 twist;
-  twist << st.v_G, st.w_G;
   in.twist_err_G = twist_d_G * o.vem.motion_scale - twist;
   in.h_p_G = Qo * o.hdr.h_p_PF;
-  in.h_r_G = Qo * o.hdr.h_r_PF;
+  in.h_r_G = Qo * o.hdr.h_r_PF + o.h_stick_G;
   in.h_a_G = Qo * st.h_a_PF;
   in.Q = st.Q;
   in.dt_s = dt_s;

@@ -42,7 +42,9 @@ HdrResult render(const Contacts& c, const Material& m, const FopResult& fop, con
     const Vec3 ta = Ga - n * n.dot(Ga);  // (I - n n^T) G_a
     Vec3 gf = Vec3::Zero();
     const double tnorm = ta.norm();
-    if (tnorm >= m.mu_c * push && tnorm > 0.0) {
+    if (b.signed_m < -cfg.friction_gap_m) {
+      // Not touching yet (a margin point): no friction.
+    } else if (tnorm >= m.mu_c * push && tnorm > 0.0) {
       // Kinetic: mu_c |push| against the foot's tangential action (the direction it slides).
       gf = -(m.mu_c * push / tnorm) * ta;
       r.kinetic[k] = true;
@@ -85,7 +87,8 @@ Penetrations PenetrationProxy::update(const Contacts& c, const Vec3& p_G, const 
     const Vec3 v = v_G + w_G.cross(r);
     const Vec3 a = a_G + dw_G.cross(r) + w_G.cross(w_G.cross(r));
     const Vec3& nG = n_G_[k];
-    out[k].depth_m = std::max(0.0, nG.dot(surface_G_[k] - x));
+    out[k].signed_m = nG.dot(surface_G_[k] - x);
+    out[k].depth_m = std::max(0.0, out[k].signed_m);
     out[k].rate_m_s = out[k].depth_m > 0.0 ? -nG.dot(v) : 0.0;
     out[k].accel_m_s2 = out[k].depth_m > 0.0 ? -nG.dot(a) : 0.0;
   }

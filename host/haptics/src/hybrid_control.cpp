@@ -19,6 +19,7 @@ void HybridController::reset() {
   pi_eff_.setZero();
   blend_t_ = 0.0;
   i_pos_.setZero();
+  xfer_.setZero();
   i_wr_.setZero();
   last_u_.setZero();
   release_latch_ = 0.0;
@@ -30,7 +31,8 @@ HybridOutput HybridController::step(const HybridInput& in) {
   auto adm = [&](const Mat6& Pi) {
     const Vec6 e = Pi * in.pose_err_G;
     const Vec6 de = Pi * in.twist_err_G;
-    return Vec6(g_.kp_pos.cwiseProduct(e) + g_.kd_pos.cwiseProduct(de) + i_pos_ + in.h_p_G);
+    return Vec6(g_.kp_pos.cwiseProduct(e) + g_.kd_pos.cwiseProduct(de) + i_pos_ + xfer_ + g_.adm_h_p_scale * in.h_p_G -
+                g_.adm_action_ff * in.h_a_G);
   };
   // Released: the foot's force is gone after the object reacted. The object's part latches (it
   // ramps in with the reaction, and holds once the platform has left the object's surface) until
@@ -55,18 +57,27 @@ HybridOutput HybridController::step(const HybridInput& in) {
     pi_target_ = pi_from_ = pi_eff_ = in.Pi_G;
     blend_t_ = g_.blend_s;
   }
-  if ((in.Pi_G - pi_target_).cwiseAbs().maxCoeff() > 1e-9) {
+  // A class switch changes entries of Pi by O(1); the platform's rotation moves Pi_G (a G_PF
+  // selection seen in G_g) by about its angular step each cycle, which must neither restart the
+  // blend nor count as a switch: the target follows it.
+  if ((in.Pi_G - pi_target_).cwiseAbs().maxCoeff() > g_.switch_threshold) {
     // Bumpless transfer: the controller that takes over a direction starts from the output
     // that direction had, within its integrator bound.
     const Mat6 into_adm = in.Pi_G * (I6 - pi_eff_);
     const Mat6 into_imp = (I6 - in.Pi_G) * pi_eff_;
-    i_pos_ += into_adm * (last_u_ - adm(in.Pi_G));
+    // Into admittance the difference goes to a transfer term that is released at a bounded rate
+    // (not to the PID's integrator, which only unwinds at ki times the pose error): the output is
+    // continuous at the switch and reaches the admittance law within tens of ms, no step above
+    // xfer_rate * dt per cycle.
+    xfer_ += into_adm * (last_u_ - adm(in.Pi_G));
     i_wr_ += into_imp * (last_u_ - imp(in.Pi_G));
     i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
     i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
     pi_from_ = pi_eff_;
     pi_target_ = in.Pi_G;
     blend_t_ = 0.0;
+  } else {
+    pi_target_ = in.Pi_G;
   }
   HybridOutput out;
   if (blend_t_ < g_.blend_s) {
@@ -78,6 +89,10 @@ HybridOutput HybridController::step(const HybridInput& in) {
     pi_eff_ = pi_target_;
   }
   const Mat6& Pi = pi_eff_;
+  for (int j = 0; j < 6; ++j) {
+    const double r = (j < 3 ? g_.xfer_rate_N_s : g_.xfer_rate_Nm_s) * dt;
+    xfer_(j) = std::clamp(0.0, xfer_(j) - r, xfer_(j) + r);
+  }
   // Integrators, bounded, integrating only their own directions.
   i_pos_ += dt * g_.ki_pos.cwiseProduct(Pi * in.pose_err_G);
   i_wr_ += engaged * dt * g_.ki_wr.cwiseProduct((I6 - Pi) * (in.h_r_G + in.h_a_G));

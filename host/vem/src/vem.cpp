@@ -118,7 +118,10 @@ const VemOutput& Vem::step(std::int64_t now_ns, const std::array<Eigen::Isometry
     }
     st.have_query = true;
     st.last_query_ns = now_ns;
-    const Eigen::Isometry3d world_from_PF = world_from_lab * lab_from_PF[k];
+    // The box is collided lowered by the margin (along its own z): a point of that box is the foot's
+    // point with the same box coordinates, its depth less the margin along the normal.
+    const Eigen::Isometry3d world_from_PF =
+        world_from_lab * lab_from_PF[k] * Eigen::Translation3d(0.0, 0.0, -cfg_.contact_margin_m);
     world_.collide(cfg_.foot[k], world_from_PF, raw_);
     out_.raw_contacts[k] = raw_.count;
     stats_.raw_dropped[k] += static_cast<std::uint64_t>(raw_.dropped);
@@ -131,7 +134,9 @@ const VemOutput& Vem::step(std::int64_t now_ns, const std::array<Eigen::Isometry
     if (distinct > cur.count) ++stats_.points_capped[k];
     bool clamped = false;
     for (int i = 0; i < cur.count; ++i) {
-      double& b = cur.points[static_cast<std::size_t>(i)].penetration_m;
+      haptics::ContactPoint& cp = cur.points[static_cast<std::size_t>(i)];
+      double& b = cp.penetration_m;
+      b -= cfg_.contact_margin_m * cp.n_PF.z();
       clamped = clamped || b > cfg_.max_penetration_m;
       b = std::min(b, cfg_.max_penetration_m);
     }

@@ -77,6 +77,9 @@ const char* to_string(Reject r);
 struct ValidationLimits {
   double unit_tol{1e-3};  // float32 normals are unit within this
   double max_penetration_m{0.10};
+  // A VEM may send points a little before they touch (its contact margin): a negative
+  // penetration is the gap to the surface, down to this.
+  double max_gap_m{0.05};
   double max_point_distance_m{0.5};
   // A VEM that restarts counts seq from 0 again. Its sets are behind in seq but ahead in time
   // (stamp_ns is on the host's monotonic clock, which a process restart does not reset): after

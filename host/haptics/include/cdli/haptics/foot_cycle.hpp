@@ -14,7 +14,23 @@
 
 namespace cdli::haptics {
 
+// Static friction on the sole (the stick proxy): while the foot pushes on an object, the
+// friction DOFs (impedance, seed §4) hold an anchor pose that moves with the washout's desired
+// twist; the spring-damper toward it is part of the object's reaction h_r, bounded by the
+// friction cone (mu_s times the push; about the normal mu_s push r_torsion_m). Beyond the cone the
+// anchor is dragged along so that the spring stays on the cone: the sole slides with kinetic
+// friction. Without it, Coulomb friction (18) only cancels the foot's own tangential push: the
+// plate under a standing foot has no tangential stiffness and drifts with every cable-wrench
+// error. Gains: the impedance law renders (1 + kp_wr) times them, on the plate's 1.5 kg.
+struct StickConfig {
+  bool on{true};
+  Vec6 kp{(Vec6() << 4.0e3, 4.0e3, 4.0e3, 40.0, 40.0, 40.0).finished()};  // N/m, N m/rad
+  Vec6 kd{(Vec6() << 80.0, 80.0, 80.0, 0.8, 0.8, 0.8).finished()};        // N s/m, N m s/rad
+  double r_torsion_m{0.06};
+};
+
 struct FootCycleConfig {
+  StickConfig stick{};
   GeometryConfig geometry{};
   FopConfig fop{};
   HdrConfig hdr{};
@@ -42,7 +58,9 @@ struct FootCycleOutput {
   HybridOutput hybrid{};
   VemDecision vem{};
   Vec6 pose_err_G{Vec6::Zero()};
-  Wrench h_o_cm_G{Wrench::Zero()};  // what goes to compensation and OTD
+  Wrench h_stick_G{Wrench::Zero()};  // the stick proxy's part of h_r (G_g, at the F/T origin)
+  bool sliding{false};               // the stick proxy is on its cone (the anchor is dragged)
+  Wrench h_o_cm_G{Wrench::Zero()};   // what goes to compensation and OTD
 };
 
 // The small displacement [dp; dtheta] (G_PF) that brings every contact to zero penetration in
@@ -75,6 +93,9 @@ class FootHaptics {
   ContactSet set_{};
   Contacts contacts_{};
   bool holding_{false};
+  bool sticking_{false};
+  Vec3 stick_p_G_{Vec3::Zero()};
+  Mat3 stick_Q_{Mat3::Identity()};
   Vec3 hold_p_G_{Vec3::Zero()};
   Mat3 hold_Q_{Mat3::Identity()};
   FootCycleOutput out_{};

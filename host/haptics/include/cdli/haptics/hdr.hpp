@@ -17,11 +17,17 @@ struct Penetration {
   double depth_m{0.0};     // b >= 0 into the object
   double rate_m_s{0.0};    // b', > 0 going deeper
   double accel_m_s2{0.0};  // b''
+  // The signed distance along the normal: b when in, minus the gap to the surface when the point
+  // is still outside (a VEM's contact margin). Admittance closes that gap; nothing is rendered.
+  double signed_m{0.0};
 };
 using Penetrations = std::array<Penetration, kMaxContacts>;
 
 struct HdrConfig {
   double restitution_blend_m_s{0.02};
+  // Friction acts on points at most this far outside the surface: the admittance holds the sole
+  // at the surface within its tracking error, and a margin point further out is not touching.
+  double friction_gap_m{0.002};
 };
 
 struct HdrResult {

@@ -29,18 +29,33 @@ namespace cdli::haptics {
 
 struct HybridGains {
   // G_cp, admittance: N/m and N·m/rad; N·s/m and N·m·s/rad; 1/s on the P output.
-  Vec6 kp_pos{(Vec6() << 4.0e4, 4.0e4, 4.0e4, 1.5e3, 1.5e3, 1.5e3).finished()};
-  Vec6 kd_pos{(Vec6() << 800.0, 800.0, 800.0, 20.0, 20.0, 20.0).finished()};
-  Vec6 ki_pos{(Vec6() << 4.0e5, 4.0e5, 4.0e5, 1.5e4, 1.5e4, 1.5e4).finished()};
+  // Designed for the plate behind the loop's ~3 ms (host cycle, reel tension loop, status age):
+  // 1.5 kg left by the inertia compensation, 0.025 kg m^2 in pitch; PD crossover about 150 rad/s,
+  // phase margin ~40 deg (docs/control.md). The seed-era 4e4 N/m, 800 N s/m on 1.5 kg was a
+  // 530 rad/s damper: it threw the plate off the floor at the first contact.
+  Vec6 kp_pos{(Vec6() << 1.2e4, 1.2e4, 1.2e4, 400.0, 400.0, 400.0).finished()};
+  Vec6 kd_pos{(Vec6() << 200.0, 200.0, 200.0, 5.0, 5.0, 5.0).finished()};
+  Vec6 ki_pos{(Vec6() << 1.2e5, 1.2e5, 1.2e5, 8.0e3, 8.0e3, 8.0e3).finished()};
   Vec6 i_pos_max{(Vec6() << 600.0, 600.0, 1500.0, 150.0, 150.0, 150.0).finished()};  // N, N·m
   // G_ch, impedance: dimensionless proportional gain, integral gain 1/s.
   Vec6 kp_wr{(Vec6() << 1.0, 1.0, 1.0, 1.0, 1.0, 1.0).finished()};
   Vec6 ki_wr{(Vec6() << 20.0, 20.0, 20.0, 20.0, 20.0, 20.0).finished()};
   Vec6 i_wr_max{(Vec6() << 400.0, 400.0, 800.0, 80.0, 80.0, 80.0).finished()};  // N, N·m
-  double k_h{0.05};                                                             // anti-stick gain
-  double blend_s{0.02};                                                         // class-switch blend
-  double release_N{10.0};      // foot force under which the foot has let go (F/T noise 0.5 N)
-  double release_tau_s{0.02};  // the wrench integrators bleed off with this once released
+  // What holds the foot's load in the admittance directions. The seed puts the penetration wrench
+  // h_p there: at rest it equals the foot's push, but it does so through a loop of the object's
+  // stiffness (a rigid floor's 1e5 N/m, 500 N s/m on the plate's 1.5 kg is a 260 rad/s spring and
+  // a 330 rad/s damper behind the reels' few ms: unstable, docs/control.md). The measured action
+  // -h_a does the same without a loop: the position controller G_cp is left with the residual
+  // only, so its gains are set by the plate's mass and the delay, not by the load.
+  double adm_action_ff{1.0};     // share of -h_a fed forward in admittance directions
+  double adm_h_p_scale{0.0};     // share of h_p in admittance directions (the seed: 1)
+  double k_h{0.05};              // anti-stick gain
+  double blend_s{0.02};          // class-switch blend
+  double switch_threshold{0.2};  // change of an entry of Pi_G that is a class switch
+  double xfer_rate_N_s{2.0e4};   // release rate of the bumpless-transfer term, forces
+  double xfer_rate_Nm_s{2.0e3};  // and moments
+  double release_N{10.0};        // foot force under which the foot has let go (F/T noise 0.5 N)
+  double release_tau_s{0.02};    // the wrench integrators bleed off with this once released
   Vec6 release_damping{(Vec6() << 250.0, 250.0, 250.0, 5.0, 5.0, 5.0).finished()};  // N·s/m, N·m·s/rad
   Vec6 out_max{(Vec6() << 3000.0, 3000.0, 3000.0, 400.0, 400.0, 400.0).finished()};
   // The platform's centre of mass in G_PF (REFERENCE-MACHINE: 0.04 m below the F/T origin).
@@ -87,6 +102,7 @@ class HybridController {
   Mat6 pi_from_{Mat6::Zero()};
   Mat6 pi_eff_{Mat6::Zero()};
   double blend_t_{0.0};
+  Vec6 xfer_{Vec6::Zero()};
   Vec6 i_pos_{Vec6::Zero()};
   Vec6 i_wr_{Vec6::Zero()};
   Wrench last_u_{Wrench::Zero()};  // last output without the anti-stick term

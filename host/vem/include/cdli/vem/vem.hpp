@@ -48,8 +48,13 @@ struct VemConfig {
   std::array<FootBox, 2> foot{};  // 0 left, 1 right
   SelectConfig select{};
   std::uint32_t budget_bytes{512};  // serialized ContactSet (XCDR2 + header)
-  double max_penetration_m{0.099};  // deeper is clamped: the host refuses beyond 0.10 m (float32 on the wire)
-  int ode_contacts{64};             // per dCollide call: 32 saturates on ~4 % of terrain poses, losing patch area
+  double max_penetration_m{0.099};
+  // Points are sent this long before the sole touches (negative penetration: the gap). The host
+  // then sees the surface coming: a foot pushing toward it is put in admittance in the gap and the
+  // plate is brought onto the surface under position control, instead of meeting it at the
+  // null-force law's speed one VEM period plus the latency late (docs/vem.md).
+  double contact_margin_m{0.01};  // deeper is clamped: the host refuses beyond 0.10 m (float32 on the wire)
+  int ode_contacts{64};           // per dCollide call: 32 saturates on ~4 % of terrain poses, losing patch area
 };
 
 enum class SampleKind : std::uint8_t { kNone = 0, kFull, kHeartbeat, kRejected };
