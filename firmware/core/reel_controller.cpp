@@ -20,6 +20,10 @@ std::uint16_t sat16(std::uint32_t x) {
   return (x > 0xFFFFU) ? static_cast<std::uint16_t>(0xFFFFU) : static_cast<std::uint16_t>(x);
 }
 
+std::uint8_t sat8(std::uint32_t x) {
+  return (x > 0xFFU) ? static_cast<std::uint8_t>(0xFFU) : static_cast<std::uint8_t>(x);
+}
+
 // Faults under which the reel cannot hold a tension safely: no trustworthy feedback, no cable,
 // no motor. The safe action is then to brake at once whatever the policy.
 constexpr std::uint16_t kBrakeNowFaults = kFaultTensionSensor | kFaultCableCut | kFaultOverCurrent | kFaultDriver |
@@ -56,6 +60,7 @@ void ReelController::apply_params() {
 
 void ReelController::init() {
   boot_us_ = hal_.clock.now_us();
+  reset_cause_ = hal_.reset.cause();
   // The motor is safe before anything else: brake on, no current.
   hal_.motor.set_current_A(0.0F);
   hal_.motor.enable(false);
@@ -217,6 +222,11 @@ void ReelController::task_control() {
 
   // Watchdogs.
   if (is_energised(sm_.state()) && setpoint_wd_.expired(now)) {
+    // One trip per entry into TIMEOUT (a latched state is not energised): the count the operator
+    // sees is the number of times the host went silent on this reel. Saturates, never wraps.
+    if (host_timeouts_ < 0xFFFFFFFFU) {
+      ++host_timeouts_;
+    }
     safety_.latch(kFaultSetpointTimeout, FaultReason::kSetpointTimeout);
     handle(Event::kSetpointTimeout);
   }
@@ -653,6 +663,13 @@ void ReelController::task_heartbeat() {
   hb.epoch = id_.epoch;
   hb.state = static_cast<std::uint8_t>(sm_.state());
   hb.uptime_s = sat16(static_cast<std::uint32_t>(hal_.clock.now_us() - boot_us_) / 1000000U);
+  hb.host_timeouts = sat16(host_timeouts_);
+  hb.period_misses = sat16(period_.misses());
+  // Frames before their sender's heartbeat (no_epoch) are a start-up fact, not an error.
+  hb.rx_errors = sat16(rx_.unknown_id + rx_.wrong_format + rx_.wrong_dlc + rx_.out_of_range + rx_.bad_crc +
+                       rx_.duplicate + rx_.stale);
+  hb.wdg_withheld = sat8(kick_.withheld());
+  hb.reset_cause = static_cast<std::uint8_t>(reset_cause_);
   hb.seq = seq_heartbeat_++;
   send(hb, id_.node);
 }

@@ -72,6 +72,9 @@ class ReelController {
   [[nodiscard]] std::uint8_t last_setpoint_seq() const { return setpoint_seq_; }
   [[nodiscard]] const SetpointWatchdog& setpoint_watchdog() const { return setpoint_wd_; }
   [[nodiscard]] bool homed() const { return homed_; }
+  // Setpoint-watchdog trips since boot (each trip is one TIMEOUT entry), for the heartbeat.
+  [[nodiscard]] std::uint32_t host_timeouts() const { return host_timeouts_; }
+  [[nodiscard]] std::uint32_t watchdog_kicks_withheld() const { return kick_.withheld(); }
 
  private:
   void run_task(TaskId id);
@@ -149,6 +152,8 @@ class ReelController {
   bool ticked_{false};
   std::uint32_t safe_since_us_{0U};
   std::uint32_t boot_us_{0U};
+  std::uint32_t host_timeouts_{0U};
+  hal::ResetCause reset_cause_{hal::ResetCause::kUnknown};  // read once at init
   ControlSnapshot snap_{};
 };
 

@@ -59,7 +59,8 @@ int usage(const char* why) {
                "  estop                        emergency stop (no token)\n"
                "  clear                        clear faults and re-arm (needs the token)\n"
                "  params get|set|save NODE NAME [VALUE]   a reel's parameter; NODE is L0..L7 or R0..R7\n"
-               "  info                         firmware version and config hash of every reel\n"
+               "  info                         firmware version, config hash, last reset cause and watchdog counters "
+               "of every reel\n"
                "exit codes: 0 done, 1 refused, 2 usage, 3 no bridge answered, 4 no operator token, 5 DDS failed\n",
                why);
   return kUsage;
@@ -111,16 +112,51 @@ struct View {
   [[nodiscard]] bool complete() const { return have_ps[0] && have_ps[1] && nreels[0] == 8U && nreels[1] == 8U; }
 };
 
+// The host state is the machine's (one state machine, both platforms carry it): the newest.
+const char* machine_state_name(const View& v) {
+  const int k = v.have_ps[1] && (!v.have_ps[0] || v.ps[1].stamp_ns > v.ps[0].stamp_ns) ? 1 : 0;
+  return v.have_ps[static_cast<std::size_t>(k)]
+             ? dashboard::host_state_name(v.ps[static_cast<std::size_t>(k)].host_state)
+             : "UNKNOWN";
+}
+
+int reels_alive(const View& v, std::size_t p) {
+  int n = 0;
+  for (std::size_t i = 0; i < v.nreels[p]; ++i) n += v.reels[p][i].age_cycles <= dashboard::kReelLiveCycles ? 1 : 0;
+  return n;
+}
+
+json reel_counters_json(const cdli_msg_ReelEntry& e) {
+  return {{"host_timeouts", e.host_timeouts},
+          {"period_misses", e.period_misses},
+          {"rx_errors", e.reel_rx_errors},
+          {"wdg_withheld", e.wdg_withheld},
+          {"reset_cause", dashboard::reset_cause_name(e.reset_cause)},
+          {"heartbeat_age_cycles", e.heartbeat_age_cycles}};
+}
+
 json view_json(const View& v) {
   json j;
+  j["machine_state"] = machine_state_name(v);
   json plats = json::array();
   for (std::size_t p = 0; p < 2; ++p) {
     const cdli_msg_PlatformState& s = v.ps[p];
+    const cdli_msg_ReelStates& rh = v.rh[p];
+    json buses = json::array();
+    for (std::size_t b = 0; b < 2; ++b) {
+      buses.push_back({{"frames", rh.bus_rx_frames[b]},
+                       {"errors", rh.bus_rx_errors[b]},
+                       {"no_epoch", rh.bus_rx_no_epoch[b]},
+                       {"foreign", rh.bus_rx_foreign[b]}});
+    }
     json o{{"platform", p},
-           {"host_state", dashboard::host_state_name(s.host_state)},
+           {"reel_summary", dashboard::reel_state_summary(v.reels[p].data(), v.nreels[p])},
+           {"reels_alive", reels_alive(v, p)},
+           {"stop_phase", s.stop_phase},
            {"p_m", {s.p_m.x, s.p_m.y, s.p_m.z}},
            {"otd_margin_N", s.otd_margin_N},
-           {"hazards", s.hazards}};
+           {"hazards", s.hazards},
+           {"buses", buses}};
     json reels = json::array();
     for (std::size_t i = 0; i < v.nreels[p]; ++i) {
       const cdli_msg_ReelEntry& e = v.reels[p][i];
@@ -132,6 +168,7 @@ json view_json(const View& v) {
                        {"length_m", e.length_m},
                        {"age_cycles", e.age_cycles},
                        {"rx_rejects", e.rx_rejects},
+                       {"watchdog", reel_counters_json(e)},
                        {"fw_version", e.fw_version},
                        {"config_hash", e.config_hash}});
     }
@@ -144,24 +181,35 @@ json view_json(const View& v) {
                    {"misses", v.stats.misses},
                    {"compute_p50_us", v.stats.compute_p50_us},
                    {"compute_p999_us", v.stats.compute_p999_us},
-                   {"jitter_p999_us", v.stats.jitter_p999_us}};
+                   {"jitter_p999_us", v.stats.jitter_p999_us},
+                   {"can_tx_errors", v.stats.can_tx_errors},
+                   {"can_rx_errors", v.stats.can_rx_rejects},
+                   {"can_rx_no_epoch", v.stats.can_rx_no_epoch},
+                   {"can_rx_foreign", v.stats.can_rx_foreign}};
   }
   return j;
 }
 
 void print_table(const View& v) {
+  std::printf("machine: %s\n", machine_state_name(v));
   for (std::size_t p = 0; p < 2; ++p) {
     const cdli_msg_PlatformState& s = v.ps[p];
-    std::printf("%s platform: %-9s  p = (%.3f, %.3f, %.3f) m  OTD margin %.1f N  hazards 0x%04x\n",
-                p == 0 ? "left " : "right", dashboard::host_state_name(s.host_state), s.p_m.x, s.p_m.y, s.p_m.z,
-                static_cast<double>(s.otd_margin_N), s.hazards);
-    std::printf("  reel  state       tension N  setpoint N  length m  age  rejects  faults\n");
+    const cdli_msg_ReelStates& rh = v.rh[p];
+    std::printf("%s platform: %s, %d/8 alive  p = (%.3f, %.3f, %.3f) m  OTD margin %.1f N  hazards 0x%04x\n",
+                p == 0 ? "left " : "right", dashboard::reel_state_summary(v.reels[p].data(), v.nreels[p]).c_str(),
+                reels_alive(v, p), s.p_m.x, s.p_m.y, s.p_m.z, static_cast<double>(s.otd_margin_N), s.hazards);
+    for (std::size_t b = 0; b < 2; ++b) {
+      std::printf("  bus %c%zu: %u frames, %u errors (not errors: %u before a heartbeat, %u for others)\n",
+                  p == 0 ? 'L' : 'R', b, rh.bus_rx_frames[b], rh.bus_rx_errors[b], rh.bus_rx_no_epoch[b],
+                  rh.bus_rx_foreign[b]);
+    }
+    std::printf("  reel  state       tension N  setpoint N  length m  age  host-to  late  rx-err  faults\n");
     for (std::size_t i = 0; i < v.nreels[p]; ++i) {
       const cdli_msg_ReelEntry& e = v.reels[p][i];
-      std::printf("  %c%u    %-10s  %9.1f  %10.1f  %8.3f  %3u  %7u  %s\n", p == 0 ? 'L' : 'R', e.node,
+      std::printf("  %c%u    %-10s  %9.1f  %10.1f  %8.3f  %3u  %7u  %4u  %6u  %s\n", p == 0 ? 'L' : 'R', e.node,
                   dashboard::reel_state_name(e.state), static_cast<double>(e.tension_N),
-                  static_cast<double>(e.setpoint_N), static_cast<double>(e.length_m), e.age_cycles, e.rx_rejects,
-                  dashboard::fault_names(e.faults).c_str());
+                  static_cast<double>(e.setpoint_N), static_cast<double>(e.length_m), e.age_cycles, e.host_timeouts,
+                  e.period_misses, e.reel_rx_errors, dashboard::fault_names(e.faults).c_str());
     }
   }
   if (v.have_stats) {
@@ -169,6 +217,8 @@ void print_table(const View& v) {
                 static_cast<unsigned long long>(v.stats.cycles), static_cast<unsigned long long>(v.stats.misses),
                 static_cast<double>(v.stats.compute_p50_us), static_cast<double>(v.stats.compute_p999_us),
                 static_cast<double>(v.stats.jitter_p999_us));
+    std::printf("bridge CAN: %u tx errors, %u rx errors (not errors: %u before a heartbeat, %u for others)\n",
+                v.stats.can_tx_errors, v.stats.can_rx_rejects, v.stats.can_rx_no_epoch, v.stats.can_rx_foreign);
   }
 }
 
@@ -353,10 +403,16 @@ int run(int argc, char** argv) {
         if (as_json) {
           j.push_back({{"reel", std::string(1, p == 0 ? 'L' : 'R') + std::to_string(e.node)},
                        {"fw_version", e.fw_version},
-                       {"config_hash", e.config_hash}});
+                       {"config_hash", e.config_hash},
+                       {"watchdog", reel_counters_json(e)}});
         } else {
-          std::printf("%c%u  firmware %u.%u.%u  config 0x%08x\n", p == 0 ? 'L' : 'R', e.node,
-                      (e.fw_version >> 16U) & 0xFFU, (e.fw_version >> 8U) & 0xFFU, e.fw_version & 0xFFU, e.config_hash);
+          std::printf(
+              "%c%u  firmware %u.%u.%u  config 0x%08x  last reset %-9s  host timeouts %u  late periods %u  rx errors "
+              "%u  "
+              "IWDG kicks withheld %u\n",
+              p == 0 ? 'L' : 'R', e.node, (e.fw_version >> 16U) & 0xFFU, (e.fw_version >> 8U) & 0xFFU,
+              e.fw_version & 0xFFU, e.config_hash, dashboard::reset_cause_name(e.reset_cause), e.host_timeouts,
+              e.period_misses, e.reel_rx_errors, e.wdg_withheld);
         }
       }
     }

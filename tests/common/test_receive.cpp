@@ -118,3 +118,68 @@ TEST(Receive, EStopIsActedOnWithoutAnyPriorHeartbeat) {
   EXPECT_FALSE(receive(f, s, st, out, node)) << "the same frame again is a duplicate";
   EXPECT_EQ(st.duplicate, 1U);
 }
+
+// The reel's watchdog counters in its heartbeat, against the byte layout of docs/protocol.md
+// read by hand (little-endian from byte 13), then the counters' malformed cases.
+TEST(Receive, HeartbeatWatchdogCountersSitAtTheirDocumentedBytesAndRoundTrip) {
+  NodeHeartbeat h{};
+  h.epoch = kEpoch;
+  h.uptime_s = 0x0102U;
+  h.host_timeouts = 0xA1B2U;
+  h.period_misses = 0x0C0DU;
+  h.rx_errors = 0xFFFFU;  // saturated
+  h.wdg_withheld = 0x7EU;
+  h.reset_cause = 3U;  // watchdog
+  h.seq = 9U;
+  Frame f;
+  ASSERT_TRUE(encode(h, 5U, 0U, f).ok());
+  EXPECT_EQ(f.id, 0x605U);
+  ASSERT_EQ(f.len, 24U);
+  EXPECT_EQ(f.data[11], 0x02U);
+  EXPECT_EQ(f.data[12], 0x01U);
+  EXPECT_EQ(f.data[13], 0xB2U);
+  EXPECT_EQ(f.data[14], 0xA1U);
+  EXPECT_EQ(f.data[15], 0x0DU);
+  EXPECT_EQ(f.data[16], 0x0CU);
+  EXPECT_EQ(f.data[17], 0xFFU);
+  EXPECT_EQ(f.data[18], 0xFFU);
+  EXPECT_EQ(f.data[19], 0x7EU);
+  EXPECT_EQ(f.data[20], 0x03U);
+  EXPECT_EQ(f.data[21], 9U);
+  Node n;
+  NodeHeartbeat out{};
+  std::uint8_t node = 0;
+  ASSERT_TRUE(receive(f, n.hb_stream, n.stats, out, node));
+  EXPECT_EQ(node, 5U);
+  EXPECT_EQ(out.host_timeouts, 0xA1B2U);
+  EXPECT_EQ(out.period_misses, 0x0C0DU);
+  EXPECT_EQ(out.rx_errors, 0xFFFFU);
+  EXPECT_EQ(out.wdg_withheld, 0x7EU);
+  EXPECT_EQ(out.reset_cause, 3U);
+}
+
+TEST(Receive, HeartbeatOfTheOldSixteenByteLayoutAndAResetCauseBeyondItsRangeAreRejectedAndCounted) {
+  Node n;
+  NodeHeartbeat out{};
+  out.host_timeouts = 42U;  // what the receiver held before
+  std::uint8_t node = 0;
+  // A node with the previous firmware sends 16 bytes: a wrong DLC, never half-decoded.
+  Frame old = heartbeat_frame(kEpoch);
+  old.len = 16;
+  EXPECT_FALSE(receive(old, n.hb_stream, n.stats, out, node));
+  EXPECT_EQ(n.stats.wrong_dlc, 1U);
+  // reset_cause is 0..5: a raw 6 with a valid CRC is out of range.
+  NodeHeartbeat h{};
+  h.epoch = kEpoch;
+  h.reset_cause = 5U;
+  Frame f;
+  ASSERT_TRUE(encode(h, 2U, 0U, f).ok());
+  f.data[20] = 6U;
+  const std::uint16_t crc = e2e_crc(spec(MsgId::NodeHeartbeat), f, kEpoch);
+  f.data[22] = static_cast<std::uint8_t>(crc & 0xFFU);
+  f.data[23] = static_cast<std::uint8_t>(crc >> 8U);
+  EXPECT_FALSE(receive(f, n.hb_stream, n.stats, out, node));
+  EXPECT_EQ(n.stats.out_of_range, 1U);
+  EXPECT_EQ(n.stats.accepted, 0U);
+  EXPECT_EQ(out.host_timeouts, 42U) << "a rejected heartbeat changes nothing the receiver holds";
+}

@@ -7,10 +7,14 @@
 //   arming without the token is refused (page, HTTP API and cdli-ctl), with no change;
 //   bad requests get their 4xx (bad JSON, unknown command, oversized, replayed, expired);
 //   enable and activate with the token bring both platforms to ACTIVE;
+//   the machine's host state is shown once; each platform shows its own reels' summary;
+//   a healthy machine shows 0 CAN receive errors on every bus and 0 watchdog counts on every reel;
 //   a cut cable turns that reel red with its reason;
+//   a killed bridge turns the page stale, and the reels it left energised count the host
+//   timeout: once a bridge runs again the page shows each reel's count, equal to the one in the
+//   reel's own heartbeat on CAN;
 //   E-STOP puts every reel in ESTOP within 100 ms of the click (the reels' own CAN frames),
-//   and the page shows it;
-//   a killed bridge turns the page stale.
+//   and the page shows it.
 // Screenshots go to docs/. Any missing piece (npm modules, Chromium) is a failure, never a skip.
 'use strict';
 const { spawn, spawnSync } = require('child_process');
@@ -142,11 +146,13 @@ async function main() {
   }
   const obs = start('observer', [BIN.observer, ...buses]);
   const reelState = {};  // "p-n" -> [{t_ms, state, faults}]
+  const reelCounters = {};  // "p-n" -> [{t_ms, host_timeouts, period_misses, rx_errors, reset_cause}]
   const estopFrames = [];
   obs.onLine = (l) => {
     try {
       const j = JSON.parse(l);
       if (j.state !== undefined) (reelState[`${j.platform}-${j.node}`] ||= []).push(j);
+      if (j.host_timeouts !== undefined) (reelCounters[`${j.platform}-${j.node}`] ||= []).push(j);
       if (j.state !== undefined && (j.state === 5 || j.state === 6) && !injected) {
         machineTrouble.push(`reel ${j.platform}/${j.node} state ${j.state} faults 0x${j.faults.toString(16)}`);
       }
@@ -175,8 +181,9 @@ async function main() {
   check(mode === 0o600, 'the token file is 0600', mode.toString(8));
   check(/^[0-9a-f]{64}$/.test(token), 'the printed token is 64 hex digits', token.length);
 
-  const bridge = start('bridge', [BIN.bridge, '--config', CONFIG, '--udp-base', String(base), '--no-sensors', '--no-mlock',
-    '--token', tokenPath, '--run-for-s', '100']);
+  const bridgeArgs = [BIN.bridge, '--config', CONFIG, '--udp-base', String(base), '--no-sensors', '--no-mlock',
+    '--token', tokenPath, '--run-for-s', '100'];
+  const bridge = start('bridge', bridgeArgs);
 
   const browser = await browserP;
   log('Chromium is up');
@@ -197,7 +204,17 @@ async function main() {
       await page.screenshot({ path: path.join(DOCS, name) });
       log(`screenshot docs/${name} (${Date.now() - ts} ms)`);
     };
-    const hostStates = () => page.evaluate(() => [0, 1].map((p) => document.getElementById(`host-${p}`).textContent));
+    // The host's state is the machine's (one state machine for both platforms): shown once.
+    const hostStates = () => page.evaluate(() => [document.getElementById('machine-state').textContent]);
+    const platSummary = () => page.evaluate(() => [0, 1].map((p) => ({
+      summary: document.querySelector(`#plat-${p} .summary`).textContent,
+      alive: document.querySelector(`#plat-${p} .alive`).textContent,
+    })));
+    const reelCountersOnPage = () => page.evaluate(() => Object.fromEntries([...document.querySelectorAll('.reel')].map((d) => [
+      d.id.replace('reel-', ''), { hto: Number(d.querySelector('.hto').textContent), rxe: Number(d.querySelector('.rxe').textContent),
+        late: Number(d.querySelector('.late').textContent), boot: d.querySelector('.boot').textContent }])));
+    const busesOnPage = () => page.evaluate(() => [...document.querySelectorAll('#buses tr[id]')].map((tr) => ({
+      id: tr.id, cells: [...tr.querySelectorAll('td')].map((td) => td.textContent) })));
 
     // 1. The page loads and shows 16 reels whose values change.
     must(await waitFor(async () => (await page.locator('.reel').count()) === 16, 20000), 'the page shows 16 reels');
@@ -219,6 +236,28 @@ async function main() {
     check(changing === 16, 'every reel\'s measured tension changes on the page within 2 s', `${changing}/16`);
     const geometryReady = await waitFor(() => page.evaluate(() => document.querySelector('#view3d canvas') !== null), 20000);
     check(geometryReady, 'the 3D view is built from the Geometry topic');
+    check(await page.evaluate(() => document.querySelectorAll('#host-states .host').length === 1 && !document.getElementById('host-0')),
+      'the host state is shown once, as the machine\'s, not per platform');
+    const sumReady = await waitFor(async () => {
+      const ps = await platSummary();
+      return ps.every((x) => x.summary === '8 IDLE' && x.alive === '8/8') ? ps : null;
+    }, 5000, 100);
+    check(sumReady, 'each platform shows its own reels: "8 IDLE", 8/8 alive', JSON.stringify(await platSummary()));
+    // A healthy machine: no receive error on any bus (frames for other listeners and the
+    // start-up frames before a heartbeat are counted apart), no watchdog count on any reel.
+    const busesReady = await waitFor(async () => {
+      const b = await busesOnPage();
+      return b.length === 4 && b.every((x) => Number(x.cells[1]) > 0) ? b : null;
+    }, 5000, 100);
+    check(busesReady && busesReady.every((x) => x.cells[2] === '0'), 'the page shows 0 CAN receive errors on all 4 buses of a healthy machine',
+      JSON.stringify(busesReady));
+    results.buses_at_ready = busesReady;
+    const countersReady = await waitFor(async () => {
+      const c = await reelCountersOnPage();
+      return Object.keys(c).length === 16 && Object.values(c).every((x) => x.boot !== '--') ? c : null;
+    }, 5000, 100);
+    check(countersReady && Object.values(countersReady).every((x) => x.hto === 0 && x.rxe === 0 && x.boot === 'power-on'),
+      'every reel shows its watchdog counters: 0 host timeouts, 0 rx errors, last reset power-on', JSON.stringify(countersReady));
     await shot('dashboard-ready.png');
 
     // 2. Arming without the token is refused, everywhere, and nothing changes.
@@ -256,9 +295,12 @@ async function main() {
     try { stj = JSON.parse(st.stdout); } catch (e) { /* checked below */ }
     check(st.status === 0 && stj && stj.platforms.length === 2 && stj.platforms.every((p) => p.reels.length === 8),
       'cdli-ctl status --json lists 2 x 8 reels', `${st.status} ${st.stderr}`);
+    check(stj && stj.machine_state === 'READY' && stj.platforms.every((p) => p.reels.every((r) => r.watchdog && r.watchdog.host_timeouts === 0)
+      && p.buses.every((b) => b.errors === 0)),
+    'cdli-ctl status --json: the machine READY, each reel\'s watchdog counters at 0, 0 errors on each bus', st.stdout.slice(0, 300));
     const info = spawnSync(BIN.ctl, ['info'], { encoding: 'utf8', timeout: 10000 });
-    check(info.status === 0 && (info.stdout.match(/config/g) || []).length >= 1 && info.stdout.split('\n').length >= 17,
-      'cdli-ctl info prints firmware versions and config hashes of 16 reels', info.status);
+    check(info.status === 0 && (info.stdout.match(/^[LR][0-7] {2}firmware \d+\.\d+\.\d+ {2}config 0x[0-9a-f]{8} .* host timeouts 0 /gm) || []).length === 16,
+      'cdli-ctl info prints firmware version, config hash and watchdog counters of 16 reels', info.status);
     // Parameters through the bridge to a reel's own parameter service (the reels are IDLE).
     const ctl = (...a) => spawnSync(BIN.ctl, ['--token', tokenPath, '--json', ...a], { encoding: 'utf8', timeout: 10000 });
     const pj = (r) => { try { return JSON.parse(r.stdout); } catch (e) { return {}; } };
@@ -319,10 +361,19 @@ async function main() {
     }, 10000, 100);
     must(active, 'Activate with the token brings both platforms to ACTIVE',
       `${(await hostStates()).join(' ')}; reels ${reelsNow()}; events: ${(await page.textContent('#events')).slice(0, 300)}`);
+    const sumActive = await waitFor(async () => {
+      const ps = await platSummary();
+      return ps.every((x) => x.summary === '8 ACTIVE' && x.alive === '8/8') ? ps : null;
+    }, 3000, 50);
+    check(sumActive, 'each platform shows "8 ACTIVE", 8/8 alive', JSON.stringify(await platSummary()));
 
     // 4. A cut cable turns that reel red with its reason. At once: the cut needs a reel that
     //    is tracking a tension (an idle reel's brake holds nothing to lose).
     const cutId = `#reel-${CUT.platform}-${CUT.node}`;
+    // The cut reel's setpoint and tension at the cut (the firmware's collapse rule needs a
+    // command of at least safety.cut_min_command, 150 N; below it a cut reads as tension-low).
+    results.cut_reel_at_cut = await page.evaluate((id) => ({
+      tension_N: document.querySelector(`${id} .t`).textContent, setpoint_N: document.querySelector(`${id} .s`).textContent }), cutId);
     const tCut = Date.now();
     injected = true;
     process.kill(hil.pid, 'SIGUSR1');
@@ -345,12 +396,90 @@ async function main() {
     check(colour === 'rgb(255, 31, 31)', 'the cut reel is drawn red', colour);
     results.cut_to_page_ms = Date.now() - tCut;
     results.cut_reason = same ? same.text : null;
+    // Per platform what is true per platform: the cut platform's reels show the fault and its
+    // stop, the other platform's reels stay ACTIVE; the host state stays one, the machine's.
+    const sumCut = await waitFor(async () => {
+      const ps = await platSummary();
+      return ps[CUT.platform].summary.includes('1 FAULT') && ps[1 - CUT.platform].summary === '8 ACTIVE' ? ps : null;
+    }, 3000, 50);
+    check(sumCut, `after the cut: ${CUT.platform ? 'right' : 'left'} platform shows its FAULT reel, the other "8 ACTIVE"`,
+      `${JSON.stringify(await platSummary())}, machine ${(await hostStates()).join(' ')}`);
+    results.machine_after_cut = (await hostStates())[0];
     const others = await page.evaluate(() => [...document.querySelectorAll('.reel.state-FAULT')].map((d) => d.id));
     log(`reels in FAULT after the cut: ${others.join(' ')}`);
-    await sleep(300);
+    // The screenshot waits until after the bridge's restart: rendering it takes Chromium about a
+    // second of both cores, long enough for the other platform's reels to time out on their own
+    // before the kill that this test wants them to see.
+
+    // 5. A killed bridge turns the page stale; the reels it left energised time out on their own.
+    const energisedAtKill = Object.entries(reelState).filter(([, v]) => [3, 4].includes(v[v.length - 1].state)).map(([k]) => k).sort();
+    const countersBefore = Object.fromEntries(Object.entries(reelCounters).map(([k, v]) => [k, v[v.length - 1].host_timeouts]));
+    const tKill = Date.now();
+    process.kill(bridge.pid, 'SIGKILL');
+    const stale = await waitFor(() => page.evaluate(() => document.body.classList.contains('stale')), 5000, 25);
+    const staleSince = await page.evaluate(() => window.cdliStats.staleSince);
+    results.kill_to_stale_ms = staleSince - tKill;  // the page's own moment of turning stale
+    check(stale, 'a killed bridge turns the page stale', `${results.kill_to_stale_ms} ms after the kill`);
+    const banner = await page.evaluate(() => {
+      const b = document.getElementById('stale-banner');
+      return getComputedStyle(b).display !== 'none' ? b.textContent : null;
+    });
+    check(banner && banner.includes('STALE'), 'the stale banner is shown', banner);
+    const grey = await page.evaluate(() => getComputedStyle(document.querySelector('main')).filter);
+    check(grey.includes('grayscale'), 'the stale page is greyed out', grey);
+    const estopUsable = await page.evaluate(() => {
+      const b = document.getElementById('estop');
+      return !b.disabled && getComputedStyle(b).filter === 'none';
+    });
+    check(estopUsable, 'E-STOP stays available on a stale page');
+    await shot('dashboard-stale.png');
+    const noBridge = spawnSync(BIN.ctl, ['status', '--timeout-s', '1'], { encoding: 'utf8', timeout: 10000 });
+    check(noBridge.status === 3, 'cdli-ctl status without a bridge exits 3', `${noBridge.status} ${noBridge.stderr.trim()}`);
+
+    // 6. The host-timeout counters: every reel that was energised when the bridge died counts
+    //    one more host timeout in its own heartbeat (the observer's copy from CAN); once a bridge
+    //    runs again the page shows each reel's count, and it is the reel's own.
+    // Which reels were still energised depends on the machine (the cut platform has stopped and
+    // disarmed; on a loaded box the other platform may have stopped on its own, which the
+    // controller should not do: machine trouble, as before the injection). At least one.
+    if (energisedAtKill.length === 0 && ATTEMPT === 1) {
+      machineTrouble.push(`no reel energised at the kill: the platform not cut stopped on its own (${reelsNow()})`);
+    }
+    check(energisedAtKill.length >= 1, 'reels were energised (PRETENSION/ACTIVE on their own CAN status) when the bridge died',
+      `${energisedAtKill.join(' ')}; reels ${reelsNow()}`);
+    const rose = await waitFor(() => energisedAtKill.every((k) => {
+      const h = reelCounters[k] || [];
+      return h.length && h[h.length - 1].host_timeouts >= (countersBefore[k] || 0) + 1;
+    }), 3000);
+    check(rose, 'each reel energised at the kill reports one more host timeout in its own heartbeat',
+      energisedAtKill.map((k) => `${k}:${(countersBefore[k] || 0)}->${(reelCounters[k] || []).slice(-1).map((x) => x.host_timeouts)}`).join(' '));
+    const bridge2 = start('bridge2', bridgeArgs);
+    const liveAgain = await waitFor(async () => !(await page.evaluate(() => document.body.classList.contains('stale'))), 15000, 50);
+    must(liveAgain, 'a restarted bridge makes the page live again', bridge2.err || '');
+    const shownOwn = await waitFor(async () => {
+      const c = await reelCountersOnPage();
+      const own = Object.fromEntries(Object.entries(reelCounters).map(([k, v]) => [k, v[v.length - 1].host_timeouts]));
+      return Object.keys(own).length === 16 && Object.entries(own).every(([k, v]) => c[k] && c[k].hto === v) ? { c, own } : null;
+    }, 5000, 100);
+    // Discriminating: a reel not energised at the kill (idle, or latched in FAULT) supervises no
+    // setpoints and counts nothing.
+    check(shownOwn && Object.keys(shownOwn.c).every((k) => shownOwn.c[k].hto === (countersBefore[k] || 0) + (energisedAtKill.includes(k) ? 1 : 0)),
+      'the page shows each reel\'s host-timeout count as the reel reports it: one more on each reel energised at the kill, no change on the others',
+      shownOwn ? Object.entries(shownOwn.c).map(([k, v]) => `${k}:${v.hto}`).join(' ') : JSON.stringify(await reelCountersOnPage()));
+    results.host_timeouts_after_kill = shownOwn ? Object.fromEntries(Object.entries(shownOwn.c).map(([k, v]) => [k, v.hto])) : null;
+    results.reels_energised_at_kill = energisedAtKill;
+    const info2 = spawnSync(BIN.ctl, ['info', '--json'], { encoding: 'utf8', timeout: 10000 });
+    let i2 = null;
+    try { i2 = JSON.parse(info2.stdout); } catch (e) { /* checked below */ }
+    check(i2 && i2.reels.length === 16 && i2.reels.every((r) => {
+      const k = `${r.reel[0] === 'L' ? 0 : 1}-${r.reel[1]}`;
+      return r.watchdog.host_timeouts === (shownOwn ? shownOwn.own[k] : -1);
+    }), 'cdli-ctl info --json shows the same host-timeout count for each reel', info2.stdout.slice(0, 300));
+    const stAfter = spawnSync(BIN.ctl, ['status'], { encoding: 'utf8', timeout: 10000 });
+    results.ctl_status_after_kill = stAfter.stdout;
     await shot('dashboard-cable-cut.png');
 
-    // 5. E-STOP: every reel reports ESTOP on its own CAN status within 100 ms of the click.
+    // 7. E-STOP (with the restarted bridge): every reel reports ESTOP on its own CAN status within 100 ms of the click.
     const before = Object.fromEntries(Object.entries(reelState).map(([k, v]) => [k, v.length]));
     const tBefore = Date.now();
     await page.click('#estop');
@@ -385,33 +514,11 @@ async function main() {
     const pageShows = await waitFor(() => page.evaluate(() => document.querySelectorAll('.reel.state-ESTOP').length === 16), 3000);
     check(pageShows, 'the page shows all 16 reels in ESTOP');
     const hsE = await waitFor(async () => (await hostStates()).every((s) => s.endsWith('ESTOP')), 3000);
-    check(hsE, 'the page shows both platforms in ESTOP', (await hostStates()).join(' '));
+    check(hsE, 'the page shows the machine in ESTOP', (await hostStates()).join(' '));
     const logged = await page.textContent('#events');
     check(logged.includes('operator e-stop'), 'the event log shows the operator e-stop', logged.slice(0, 200));
     await shot('dashboard-estop.png');
 
-    // 6. A killed bridge turns the page stale.
-    const tKill = Date.now();
-    process.kill(bridge.pid, 'SIGKILL');
-    const stale = await waitFor(() => page.evaluate(() => document.body.classList.contains('stale')), 5000, 25);
-    const staleSince = await page.evaluate(() => window.cdliStats.staleSince);
-    results.kill_to_stale_ms = staleSince - tKill;  // the page's own moment of turning stale
-    check(stale, 'a killed bridge turns the page stale', `${results.kill_to_stale_ms} ms after the kill`);
-    const banner = await page.evaluate(() => {
-      const b = document.getElementById('stale-banner');
-      return getComputedStyle(b).display !== 'none' ? b.textContent : null;
-    });
-    check(banner && banner.includes('STALE'), 'the stale banner is shown', banner);
-    const grey = await page.evaluate(() => getComputedStyle(document.querySelector('main')).filter);
-    check(grey.includes('grayscale'), 'the stale page is greyed out', grey);
-    const estopUsable = await page.evaluate(() => {
-      const b = document.getElementById('estop');
-      return !b.disabled && getComputedStyle(b).filter === 'none';
-    });
-    check(estopUsable, 'E-STOP stays available on a stale page');
-    await shot('dashboard-stale.png');
-    const noBridge = spawnSync(BIN.ctl, ['status', '--timeout-s', '1'], { encoding: 'utf8', timeout: 10000 });
-    check(noBridge.status === 3, 'cdli-ctl status without a bridge exits 3', `${noBridge.status} ${noBridge.stderr.trim()}`);
     const bogus = spawnSync(BIN.ctl, ['launch-missiles'], { encoding: 'utf8', timeout: 10000 });
     check(bogus.status === 2 && bogus.stderr.includes('unknown command'), 'cdli-ctl with an unknown command exits 2', bogus.status);
   } finally {

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // An independent observer of the machine for the dashboard's browser test: it listens on the
 // four CAN buses and prints, as JSON lines on stdout, every change of a reel's reported state
-// (from its own ReelStatus frames, E2E-checked) and the first e-stop broadcast of each sender
+// (from its own ReelStatus frames, E2E-checked), every change of its heartbeat's watchdog
+// counters (host timeouts, rx errors), and the first e-stop broadcast of each sender
 // on each bus, stamped with CLOCK_REALTIME in ms (the browser's Date.now() clock).
 //   dash-can-observer BUS_L0 BUS_L1 BUS_R0 BUS_R1
 #include <sched.h>
@@ -56,6 +57,9 @@ int main(int argc, char** argv) {
     protocol::E2eStream st{};
     int state{-1};
     std::uint16_t faults{0};
+    bool have_counters{false};
+    std::uint16_t host_timeouts{0};
+    std::uint16_t rx_errors{0};
   };
   std::array<std::array<Reel, 8>, 2> reels{};
   std::array<std::array<protocol::E2eStream, 4>, 4> estop_stream{};
@@ -76,7 +80,20 @@ int main(int argc, char** argv) {
         if (f.id >= 0x600U && f.id < 0x608U) {
           Reel& r = reels[p][f.id - 0x600U];
           protocol::NodeHeartbeat hb{};
-          if (protocol::receive(f, r.hb, rx, hb, node)) (void)r.st.announce_epoch(hb.epoch);
+          if (protocol::receive(f, r.hb, rx, hb, node)) {
+            (void)r.st.announce_epoch(hb.epoch);
+            // The reel's own watchdog counters, reported when they change (and at the first).
+            if (!r.have_counters || hb.host_timeouts != r.host_timeouts || hb.rx_errors != r.rx_errors) {
+              r.have_counters = true;
+              r.host_timeouts = hb.host_timeouts;
+              r.rx_errors = hb.rx_errors;
+              std::printf(
+                  "{\"t_ms\":%.3f,\"platform\":%zu,\"node\":%u,\"host_timeouts\":%u,\"period_misses\":%u,"
+                  "\"rx_errors\":%u,\"reset_cause\":%u}\n",
+                  realtime_ms(), p, f.id - 0x600U, hb.host_timeouts, hb.period_misses, hb.rx_errors, hb.reset_cause);
+              std::fflush(stdout);
+            }
+          }
         } else if (f.id >= 0x100U && f.id < 0x108U) {
           Reel& r = reels[p][f.id - 0x100U];
           protocol::ReelStatus st{};

@@ -253,7 +253,9 @@ TEST(DashboardState, JsonRoundTripCarriesTheValuesPutIn) {
   const json j = json::parse(dashboard::state_json(s, now, true));
   EXPECT_TRUE(j["can_estop"].get<bool>());
   const json& p1 = j["platforms"][1];
-  EXPECT_EQ(p1["host_state"], "ACTIVE");
+  EXPECT_EQ(j["machine"]["host_state"], "ACTIVE") << "the newest platform sample's: the live one";
+  EXPECT_TRUE(j["machine"]["live"].get<bool>());
+  EXPECT_FALSE(p1.contains("host_state")) << "the host state is the machine's, never labelled per platform";
   EXPECT_TRUE(p1["live"].get<bool>());
   EXPECT_FALSE(j["platforms"][0]["live"].get<bool>());
   EXPECT_NEAR(p1["age_ms"].get<double>(), 20.0, 1e-9);
@@ -275,6 +277,77 @@ TEST(DashboardState, JsonRoundTripCarriesTheValuesPutIn) {
   EXPECT_TRUE(j["bridge"]["live"].get<bool>());
   EXPECT_FALSE(j["vem"]["live"].get<bool>());
   EXPECT_DOUBLE_EQ(j["vem"]["age_ms"].get<double>(), -1.0);
+}
+
+TEST(DashboardState, ReelWatchdogCountersBusSplitAndPlatformSummaryReachTheJson) {
+  dashboard::Snapshot s;
+  const std::int64_t now = 9'000'000'000LL;
+  s.reel_count[0] = 8;
+  s.reels_rx_ns[0] = now - 10'000'000LL;
+  for (std::uint8_t i = 0; i < 8; ++i) {
+    cdli_msg_ReelEntry& e = s.reels[0][i];
+    e.node = i;
+    e.state = 4;  // ACTIVE
+    e.age_cycles = 1;
+    e.heartbeat_age_cycles = 40;
+  }
+  s.reels[0][2].state = 5;              // TIMEOUT
+  s.reels[0][6].state = 6;              // FAULT
+  s.reels[0][6].age_cycles = 11;        // one cycle past the live rule
+  s.reels[0][3].host_timeouts = 65535;  // saturated
+  s.reels[0][3].period_misses = 12;
+  s.reels[0][3].reel_rx_errors = 4;
+  s.reels[0][3].wdg_withheld = 255;
+  s.reels[0][3].reset_cause = 3;
+  s.reels[0][4].reset_cause = 200;  // not a cause the HAL knows
+  s.reels[0][5].heartbeat_age_cycles = dashboard::kHeartbeatLiveCycles + 1U;
+  s.reels_head[0].bus_rx_frames[1] = 123456;
+  s.reels_head[0].bus_rx_errors[1] = 2;
+  s.reels_head[0].bus_rx_no_epoch[1] = 330;
+  s.reels_head[0].bus_rx_foreign[1] = 9000;
+  s.stats.can_rx_rejects = 2;
+  s.stats.can_rx_no_epoch = 330;
+  s.stats.can_rx_foreign = 9000;
+  // Two platform samples: the machine's state is the newer one's.
+  s.platform[0].host_state = 5;  // SAFE_STOP, newer
+  s.platform_rx_ns[0] = now - 5'000'000LL;
+  s.platform[1].host_state = 4;
+  s.platform_rx_ns[1] = now - 15'000'000LL;
+  const json j = json::parse(dashboard::state_json(s, now, false));
+  EXPECT_EQ(j["machine"]["host_state"], "SAFE_STOP");
+  const json& p0 = j["platforms"][0];
+  EXPECT_EQ(p0["reel_summary"], "6 ACTIVE, 1 TIMEOUT, 1 FAULT");
+  EXPECT_EQ(p0["reels_alive"].get<int>(), 7);
+  const json& r3 = p0["reels"][3];
+  EXPECT_EQ(r3["host_timeouts"].get<int>(), 65535);
+  EXPECT_EQ(r3["period_misses"].get<int>(), 12);
+  EXPECT_EQ(r3["reel_rx_errors"].get<int>(), 4);
+  EXPECT_EQ(r3["wdg_withheld"].get<int>(), 255);
+  EXPECT_EQ(r3["reset_cause"], "watchdog");
+  EXPECT_TRUE(r3["heartbeat_live"].get<bool>());
+  EXPECT_EQ(p0["reels"][4]["reset_cause"], "unknown");
+  EXPECT_FALSE(p0["reels"][5]["heartbeat_live"].get<bool>()) << "counters older than 2.5 heartbeats are shown as old";
+  EXPECT_EQ(p0["reels"][0]["host_timeouts"].get<int>(), 0);
+  EXPECT_EQ(p0["buses"][1]["frames"].get<std::uint32_t>(), 123456U);
+  EXPECT_EQ(p0["buses"][1]["errors"].get<std::uint32_t>(), 2U);
+  EXPECT_EQ(p0["buses"][1]["no_epoch"].get<std::uint32_t>(), 330U);
+  EXPECT_EQ(p0["buses"][1]["foreign"].get<std::uint32_t>(), 9000U);
+  EXPECT_EQ(p0["buses"][0]["errors"].get<std::uint32_t>(), 0U);
+  EXPECT_EQ(j["bridge"]["can_rx_errors"].get<std::uint32_t>(), 2U);
+  EXPECT_EQ(j["bridge"]["can_rx_no_epoch"].get<std::uint32_t>(), 330U);
+  EXPECT_EQ(j["bridge"]["can_rx_foreign"].get<std::uint32_t>(), 9000U);
+  EXPECT_EQ(j["platforms"][1]["reel_summary"], "no reels");
+}
+
+TEST(DashboardState, MachineStateIsUnknownBeforeAnyPlatformSample) {
+  dashboard::Snapshot s;
+  const json j = json::parse(dashboard::state_json(s, 1'000'000'000LL, false));
+  EXPECT_EQ(j["machine"]["host_state"], "UNKNOWN");
+  EXPECT_FALSE(j["machine"]["live"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["machine"]["age_ms"].get<double>(), -1.0);
+  // Every reset cause by name, against the HAL's order (0 power-on .. 5 unknown).
+  const char* names[] = {"power-on", "pin", "software", "watchdog", "brown-out", "unknown"};
+  for (std::uint8_t c = 0; c < 6; ++c) EXPECT_STREQ(dashboard::reset_cause_name(c), names[c]);
 }
 
 TEST(DashboardState, BridgeIsNotLiveWhenItsStatsAreOlderThan500MsOrItsWriterIsGone) {

@@ -7,6 +7,7 @@
 #include <ctime>
 
 #include "can/can_backends.hpp"
+#include "cdli/bridge/reel_entry.hpp"
 #include "cdli/protocol/protocol.hpp"
 #include "core/reel_params.hpp"
 
@@ -201,20 +202,22 @@ void Bridge::rt_loop() {
           rs.head.tau_max_N = static_cast<float>(machine_.tension_max_N);
           for (std::uint8_t i = 0; i < 8U; ++i) {
             const control::ReelLink& link = *links_[p * 2U + i / 4U];
-            const control::ReelFeedback& fb = link.reel(i);
             cdli_msg_ReelEntry& e = rs.entries[i];
-            e.node = i;
-            e.state = fb.status.state;
-            e.faults = fb.status.faults;
-            e.tension_N = fb.status.tension_N;
+            fill_reel_entry(i, link.reel(i), e);
             e.setpoint_N = static_cast<float>(out.platform[p].setpoints_N(i));
-            e.length_m = static_cast<float>(fb.status.length_m);
-            e.speed_m_s = fb.status.velocity_mps;
-            e.age_cycles = fb.status_age;
             e.rx_rejects = link.rx_stats().rejected();
-            e.fw_version = fb.heartbeat.fw_version;
-            e.config_hash = fb.heartbeat.config_hash;
           }
+          for (std::size_t b = 0; b < 2; ++b) {
+            const control::ReelLink& link = *links_[p * 2U + b];
+            const RxSplit x = split_rx(link.rx_stats(), link.counters());
+            rs.head.bus_rx_frames[b] = x.frames;
+            rs.head.bus_rx_errors[b] = x.errors;
+            rs.head.bus_rx_no_epoch[b] = x.no_epoch;
+            rs.head.bus_rx_foreign[b] = x.foreign;
+          }
+          std::uint64_t tx_failed = 0U;
+          for (const auto& l : links_) tx_failed += l->counters().tx_failed;
+          tx_failed_.store(sat32(tx_failed), std::memory_order_relaxed);
           (void)pub_reels_.push(rs);
         }
       }
@@ -305,6 +308,9 @@ void Bridge::dds_loop() {
     while (pub_platform_.pop(ps)) (void)node_->write(dds::Topic::kPlatformState, &ps);
     ReelSnapshot rs{};
     while (pub_reels_.pop(rs)) {
+      for (std::size_t b = 0; b < 2; ++b)
+        bus_rx_[rs.head.platform & 1U][b] = {rs.head.bus_rx_frames[b], rs.head.bus_rx_errors[b],
+                                             rs.head.bus_rx_no_epoch[b], rs.head.bus_rx_foreign[b]};
       rs.head.reels = {8, 8, rs.entries.data(), false};
       (void)node_->write(dds::Topic::kReelStates, &rs.head);
     }
@@ -338,6 +344,14 @@ void Bridge::dds_loop() {
         bs.compute_p999_us = static_cast<float>(s.compute_p999_us);
         bs.compute_max_us = static_cast<float>(s.compute_max_us);
         bs.dds_queue_drops = static_cast<std::uint32_t>(pub_platform_.drops() + pub_reels_.drops());
+        bs.can_tx_errors = tx_failed_.load(std::memory_order_relaxed);
+        for (const auto& plat : bus_rx_) {
+          for (const RxSplit& x : plat) {
+            bs.can_rx_rejects += x.errors;
+            bs.can_rx_no_epoch += x.no_epoch;
+            bs.can_rx_foreign += x.foreign;
+          }
+        }
         bs.rt_fifo = rt_report_.fifo ? 1U : 0U;
         bs.rt_memory_locked = rt_report_.memory_locked ? 1U : 0U;
         (void)node_->write(dds::Topic::kBridgeStats, &bs);

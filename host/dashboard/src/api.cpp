@@ -264,17 +264,50 @@ const char* host_state_name(std::uint8_t state) {
   return state < kNames.size() ? kNames[state] : "UNKNOWN";
 }
 
+const char* reset_cause_name(std::uint8_t cause) {
+  static constexpr std::array<const char*, 6> kNames{"power-on", "pin", "software", "watchdog", "brown-out", "unknown"};
+  return cause < kNames.size() ? kNames[cause] : "unknown";
+}
+
+std::string reel_state_summary(const cdli_msg_ReelEntry* reels, std::size_t n) {
+  if (n == 0U || reels == nullptr) return "no reels";
+  std::array<std::size_t, 9> count{};  // 8 states + UNKNOWN
+  for (std::size_t i = 0; i < n; ++i) ++count[reels[i].state < 8U ? reels[i].state : 8U];
+  std::string out;
+  for (std::uint8_t k = 0; k < 9U; ++k) {
+    if (count[k] == 0U) continue;
+    if (!out.empty()) out += ", ";
+    out += std::to_string(count[k]) + " " + reel_state_name(k);
+  }
+  return out;
+}
+
+MachineState machine_state(const Snapshot& s) {
+  MachineState m;
+  for (std::size_t p = 0; p < 2; ++p) {
+    if (s.platform_rx_ns[p] >= 0 && s.platform_rx_ns[p] > m.rx_ns) {
+      m.index = static_cast<int>(p);
+      m.host_state = s.platform[p].host_state;
+      m.rx_ns = s.platform_rx_ns[p];
+    }
+  }
+  return m;
+}
+
 std::string state_json(const Snapshot& s, std::int64_t now_ns, bool can_estop) {
   json j;
   j["seq"] = s.seq;
   j["can_estop"] = can_estop;
+  const MachineState m = machine_state(s);
+  j["machine"] = {{"host_state", m.index < 0 ? "UNKNOWN" : host_state_name(m.host_state)},
+                  {"live", fresh(m.rx_ns, now_ns)},
+                  {"age_ms", age_ms(m.rx_ns, now_ns)}};
   json plats = json::array();
   for (std::size_t p = 0; p < 2; ++p) {
     const cdli_msg_PlatformState& ps = s.platform[p];
     json o;
     o["live"] = fresh(s.platform_rx_ns[p], now_ns);
     o["age_ms"] = age_ms(s.platform_rx_ns[p], now_ns);
-    o["host_state"] = host_state_name(ps.host_state);
     o["stop_phase"] = ps.stop_phase;
     o["p_m"] = {num(ps.p_m.x), num(ps.p_m.y), num(ps.p_m.z)};
     o["q_wxyz"] = {num(ps.q_wxyz[0]), num(ps.q_wxyz[1]), num(ps.q_wxyz[2]), num(ps.q_wxyz[3])};
@@ -299,8 +332,19 @@ std::string state_json(const Snapshot& s, std::int64_t now_ns, bool can_estop) {
     o["reels_age_ms"] = age_ms(s.reels_rx_ns[p], now_ns);
     o["tau_min_N"] = num(rh.tau_min_N);
     o["tau_max_N"] = num(rh.tau_max_N);
+    json buses = json::array();
+    for (std::size_t b = 0; b < 2; ++b) {
+      buses.push_back({{"frames", rh.bus_rx_frames[b]},
+                       {"errors", rh.bus_rx_errors[b]},
+                       {"no_epoch", rh.bus_rx_no_epoch[b]},
+                       {"foreign", rh.bus_rx_foreign[b]}});
+    }
+    o["buses"] = buses;
+    const std::size_t n_reels = s.reel_count[p] < 8U ? s.reel_count[p] : 8U;
+    o["reel_summary"] = reel_state_summary(s.reels[p].data(), n_reels);
     json reels = json::array();
-    for (std::size_t i = 0; i < s.reel_count[p] && i < 8U; ++i) {
+    int alive = 0;
+    for (std::size_t i = 0; i < n_reels; ++i) {
       const cdli_msg_ReelEntry& e = s.reels[p][i];
       json r;
       r["node"] = e.node;
@@ -315,11 +359,21 @@ std::string state_json(const Snapshot& s, std::int64_t now_ns, bool can_estop) {
       r["rx_rejects"] = e.rx_rejects;
       r["fw_version"] = e.fw_version;
       r["config_hash"] = e.config_hash;
-      // A reel is live when its last status is at most 10 bridge cycles old.
-      r["live"] = e.age_cycles <= 10U && fresh(s.reels_rx_ns[p], now_ns);
+      const bool live = e.age_cycles <= kReelLiveCycles && fresh(s.reels_rx_ns[p], now_ns);
+      r["live"] = live;
+      alive += live ? 1 : 0;
+      // The reel's own watchdog counters (its heartbeat), with their freshness.
+      r["heartbeat_age_cycles"] = e.heartbeat_age_cycles;
+      r["heartbeat_live"] = e.heartbeat_age_cycles <= kHeartbeatLiveCycles && fresh(s.reels_rx_ns[p], now_ns);
+      r["host_timeouts"] = e.host_timeouts;
+      r["period_misses"] = e.period_misses;
+      r["reel_rx_errors"] = e.reel_rx_errors;
+      r["wdg_withheld"] = e.wdg_withheld;
+      r["reset_cause"] = reset_cause_name(e.reset_cause);
       reels.push_back(r);
     }
     o["reels"] = reels;
+    o["reels_alive"] = alive;
     plats.push_back(o);
   }
   j["platforms"] = plats;
@@ -338,7 +392,9 @@ std::string state_json(const Snapshot& s, std::int64_t now_ns, bool can_estop) {
                  {"compute_p999_us", num(b.compute_p999_us)},
                  {"compute_max_us", num(b.compute_max_us)},
                  {"can_tx_errors", b.can_tx_errors},
-                 {"can_rx_rejects", b.can_rx_rejects},
+                 {"can_rx_errors", b.can_rx_rejects},
+                 {"can_rx_no_epoch", b.can_rx_no_epoch},
+                 {"can_rx_foreign", b.can_rx_foreign},
                  {"dds_queue_drops", b.dds_queue_drops},
                  {"rt_fifo", b.rt_fifo != 0U},
                  {"rt_memory_locked", b.rt_memory_locked != 0U}};

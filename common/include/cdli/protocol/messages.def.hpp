@@ -47,9 +47,10 @@
     "Slower reel telemetry, round-robin so that each reel sends one at <= 100 Hz.")                \
   M(SelfTestResult, 0x280U, 16U, 16U, true, kImplicitEpoch, 10.0, kPerBus,                         \
     "Result of a reel's built-in self-test (after boot or on command).")                          \
-  M(NodeHeartbeat, 0x600U, 16U, 16U, true, kExplicitEpoch, 10.0, kPerReel,                         \
+  M(NodeHeartbeat, 0x600U, 16U, 24U, true, kExplicitEpoch, 10.0, kPerReel,                         \
     "Heartbeat of a bus node (reels 0..7, F/T node 8, IMU node 9; ID = base + node) with its "   \
-    "firmware version, config hash and the epoch its other frames are protected with.")          \
+    "firmware version, config hash, the epoch its other frames are protected with, and the "    \
+    "reel's watchdog counters (0 on sensor nodes).")                                               \
   M(HostHeartbeat, 0x610U, 4U, 8U, true, kExplicitEpoch, 10.0, kPerHost,                           \
     "Heartbeat of a host sender (ID = base + sender: 0 bridge, 1 dashboard, 2 cli), announcing " \
     "the epoch of its setpoints and commands. Sent at once on start, then at 10 Hz.")             \
@@ -137,6 +138,11 @@
   F(epoch,       u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kEpoch, "epoch of this node's frames (new at each boot)") \
   F(state,       u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 7.0, kData, "ReelState for reels; 0 boot or 4 active for sensor nodes") \
   F(uptime_s,    u16, std::uint16_t, 1, 1.0, 0.0, "s", 0.0, 65535.0, kData, "seconds since boot (saturating)") \
+  F(host_timeouts, u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kData, "setpoint-watchdog trips since boot: no valid setpoint within the timeout while energised (saturating)") \
+  F(period_misses, u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kData, "control periods outside the +-5 % window since boot (saturating)") \
+  F(rx_errors,   u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kData, "received frames rejected for ID, format, DLC, range, CRC or sequence since boot, not counting frames before their sender's heartbeat (saturating)") \
+  F(wdg_withheld, u8, std::uint8_t,  1, 1.0, 0.0, "", 0.0, 255.0, kData, "hardware-watchdog kicks withheld because a vital task had not run (saturating)") \
+  F(reset_cause, u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 5.0, kData, "cause of the last reset: 0 power-on, 1 pin, 2 software, 3 watchdog, 4 brown-out, 5 unknown") \
   F(seq,         u8,  std::uint8_t,  1, 1.0, 0.0, "", 0.0, 255.0, kSeq, "sequence counter") \
   F(crc,         u16, std::uint16_t, 1, 1.0, 0.0, "", 0.0, 65535.0, kCrc, "CRC-16/CCITT-FALSE, see E2E")
 

@@ -27,7 +27,9 @@ function buildReels() {
         <div class="nums"><span class="t">--</span> / <span class="s">--</span> N</div>
         <div class="nums">L <span class="len">--</span> m, v <span class="v">--</span> m/s</div>
         <div class="fault"></div>
-        <div class="wd">age <span class="age">--</span> cyc, rej <span class="rej">--</span></div>`;
+        <div class="wd">age <span class="age">--</span> cyc, bus rej <span class="rej">--</span></div>
+        <div class="wd wdc" title="the reel's own watchdog counters (its heartbeat): host timeouts, late control periods, rejected frames, withheld IWDG kicks, cause of its last reset">
+          hto <b class="hto">--</b> late <b class="late">--</b> rx <b class="rxe">--</b> wdg <b class="wdg">--</b> <span class="boot">--</span></div>`;
       row.appendChild(d);
     }
   }
@@ -39,7 +41,8 @@ function buildPlatforms() {
     const d = document.createElement('div');
     d.className = 'plat';
     d.id = `plat-${p}`;
-    d.innerHTML = `<h3>${p === 0 ? 'Left' : 'Right'} <span class="hs"></span></h3>
+    d.innerHTML = `<h3>${p === 0 ? 'Left' : 'Right'}: <span class="summary">--</span></h3>
+      <div>reels alive <b class="alive">--</b>, stop phase <span class="stop">--</span></div>
       <div>p <span class="pos">--</span> m</div><div>q <span class="quat">--</span></div>
       <svg class="top" width="220" height="160" viewBox="0 0 220 160"></svg>
       <div>OTD margin <b class="otd">--</b> N, hazards <span class="haz">--</span></div>
@@ -72,6 +75,19 @@ function renderReel(p, r, tauMin, tauMax) {
   d.dataset.faults = String(r.faults);
   d.querySelector('.age').textContent = r.age_cycles;
   d.querySelector('.rej').textContent = r.rx_rejects;
+  const wdc = d.querySelector('.wdc');
+  const setCount = (cls, v) => {
+    const b = wdc.querySelector(cls);
+    b.textContent = v;
+    b.className = `${cls.slice(1)}${v > 0 ? ' warn' : ''}`;
+  };
+  setCount('.hto', r.host_timeouts);
+  setCount('.late', r.period_misses);
+  setCount('.rxe', r.reel_rx_errors);
+  setCount('.wdg', r.wdg_withheld);
+  wdc.querySelector('.boot').textContent = r.reset_cause;
+  wdc.classList.toggle('old', !r.heartbeat_live);
+  d.dataset.hostTimeouts = String(r.host_timeouts);
   d.title = `fw ${r.fw_version.toString(16)} config ${r.config_hash.toString(16)}`;
 }
 
@@ -103,9 +119,19 @@ function renderTopView(svg, p, ps) {
     <text x="4" y="12" fill="#9aa7b4" font-size="10">top view, workspace box dashed</text>`;
 }
 
+const STOP_PHASES = ['none', 'hold', 'ramp', 'disarm', 'stopped'];
 function renderPlatform(p, ps, slow) {
   const d = $(`plat-${p}`);
-  d.querySelector('.hs').textContent = ps.host_state;
+  // What is true of this platform: its reels' states, how many are alive, its stop phase. The
+  // host state is the machine's and shown once, in the header.
+  const sum = d.querySelector('.summary');
+  sum.textContent = ps.reel_summary;
+  const n = ps.reels.length;
+  sum.className = `summary${n === 8 && ps.reels.every((r) => r.state === ps.reels[0].state) ? '' : ' bad'}`;
+  const alive = d.querySelector('.alive');
+  alive.textContent = `${ps.reels_alive}/8`;
+  alive.className = `alive${ps.reels_alive === 8 ? '' : ' bad'}`;
+  d.querySelector('.stop').textContent = STOP_PHASES[ps.stop_phase] || ps.stop_phase;
   d.querySelector('.pos').textContent = ps.p_m.map((v) => fmt(v, 3)).join(', ');
   d.querySelector('.quat').textContent = ps.q_wxyz.map((v) => fmt(v, 3)).join(', ');
   d.querySelector('.otd').textContent = fmt(ps.otd_margin_N);
@@ -118,8 +144,12 @@ function renderPlatform(p, ps, slow) {
   fill('ha', ps.h_a, (td, v) => { td.textContent = fmt(v); });
   fill('hr', ps.h_r, (td, v) => { td.textContent = fmt(v); });
   if (slow) renderTopView(d.querySelector('svg.top'), p, ps);
-  const h = $(`host-${p}`);
-  h.textContent = `${p === 0 ? 'L' : 'R'}: ${ps.host_state}`;
+}
+
+function renderMachine(m) {
+  const h = $('machine-state');
+  h.textContent = m.host_state;
+  h.className = `host hs-${m.host_state}`;
 }
 
 function renderTiming(s) {
@@ -129,10 +159,18 @@ function renderTiming(s) {
     ['period p50 / p99.9', `${fmt(b.period_p50_us)} / ${fmt(b.period_p999_us)} us`],
     ['jitter p99.9', `${fmt(b.jitter_p999_us)} us`],
     ['compute p50 / p99 / p99.9 / max', `${fmt(b.compute_p50_us)} / ${fmt(b.compute_p99_us)} / ${fmt(b.compute_p999_us)} / ${fmt(b.compute_max_us)} us`],
-    ['CAN tx errors / rx rejects', `${b.can_tx_errors} / ${b.can_rx_rejects}`],
+    ['CAN tx errors / rx errors', `${b.can_tx_errors} / ${b.can_rx_errors}`],
+    ['CAN rx not errors: before a heartbeat / for others', `${b.can_rx_no_epoch} / ${b.can_rx_foreign}`],
     ['DDS queue drops', b.dds_queue_drops], ['SCHED_FIFO / mlock', `${b.rt_fifo} / ${b.rt_memory_locked}`],
   ];
   $('timing').innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join('');
+  // The bridge's receive path per bus, by reason: only errors are errors.
+  const busRows = [];
+  s.platforms.forEach((ps, p) => ps.buses.forEach((bus, k) => {
+    busRows.push(`<tr id="bus-${p}-${k}"><td>${p === 0 ? 'L' : 'R'}${k} (reels ${4 * k}-${4 * k + 3})</td><td>${bus.frames}</td>
+      <td class="err err-${bus.errors > 0 ? 'yes' : 'no'}">${bus.errors}</td><td>${bus.no_epoch}</td><td>${bus.foreign}</td></tr>`);
+  }));
+  $('buses').innerHTML = `<tr><th>bus</th><th>frames</th><th>errors</th><th>before heartbeat</th><th>for others</th></tr>${busRows.join('')}`;
   const live = (ok) => `<span class="${ok ? 'live-yes' : 'live-no'}">${ok ? 'alive' : 'LOST'}</span>`;
   let reelsLive = 0;
   for (const p of s.platforms) for (const r of p.reels) if (r.live) ++reelsLive;
@@ -158,6 +196,7 @@ function render(s) {
   lastState = s;
   // The reels and states at the full rate; the slower panels (top views, timing) at a quarter.
   const slow = renders++ % 4 === 0;
+  renderMachine(s.machine);
   for (let p = 0; p < 2; ++p) {
     const ps = s.platforms[p];
     for (const r of ps.reels) renderReel(p, r, ps.tau_min_N, ps.tau_max_N);

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "can/can_backends.hpp"
+#include "cdli/bridge/reel_entry.hpp"
 #include "cdli/control/machine_controller.hpp"
 #include "cdli/control/reel_link.hpp"
 #include "cdli/dds/authority.hpp"
@@ -122,6 +123,9 @@ class Bridge {
     std::array<cdli_msg_ReelEntry, 8> entries{};
   };
   rt::SpscQueue<ReelSnapshot, 8> pub_reels_{};
+  // The newest receive split of each bus (DDS thread only) and the links' TX failures.
+  std::array<std::array<RxSplit, 2>, 2> bus_rx_{};
+  std::atomic<std::uint32_t> tx_failed_{0};
 
   std::array<std::unique_ptr<can::CanPort>, 4> param_ports_{};
   std::array<std::int64_t, 4> param_last_use_ns_{};

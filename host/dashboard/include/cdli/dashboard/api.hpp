@@ -119,5 +119,24 @@ void add_event(Snapshot& s, const cdli_msg_SafetyEvent& e, std::int64_t now_unix
 [[nodiscard]] std::string fault_names(std::uint16_t mask);
 [[nodiscard]] const char* reel_state_name(std::uint8_t state);
 [[nodiscard]] const char* host_state_name(std::uint8_t state);
+// hal::ResetCause as the heartbeat carries it: "power-on", "pin", "software", "watchdog",
+// "brown-out", "unknown".
+[[nodiscard]] const char* reset_cause_name(std::uint8_t cause);
+// The reels' states counted, in protocol order: "8 ACTIVE", "6 ACTIVE, 1 TIMEOUT, 1 FAULT";
+// "no reels" when n is 0.
+[[nodiscard]] std::string reel_state_summary(const cdli_msg_ReelEntry* reels, std::size_t n);
+// A reel's status is live when at most this many bridge cycles old; its heartbeat (10 Hz, the
+// watchdog counters) when at most this many.
+inline constexpr std::uint32_t kReelLiveCycles = 10U;
+inline constexpr std::uint32_t kHeartbeatLiveCycles = 250U;
+// The host's safety state is the machine's (one state machine for both platforms, one walker on
+// both): the newest platform sample's, with its age. `index` is the platform it came from, -1
+// when none arrived yet.
+struct MachineState {
+  int index{-1};
+  std::uint8_t host_state{0};
+  std::int64_t rx_ns{-1};
+};
+[[nodiscard]] MachineState machine_state(const Snapshot& s);
 
 }  // namespace cdli::dashboard
