@@ -107,7 +107,9 @@ bool reduce(const OtdProblem& p, Reduced& r) {
   }
   if (piv_min < kSingularRatio * piv_max) return false;  // singular pose
   // The two unpicked cables q: row q of the elimination E (E A^T has a zero row there) is a
-  // null vector, e_q^T E_5 ... E_0 with E_k = I - l_k e_{piv_k}^T.
+  // null vector. With B the 6 pivot columns of A, y_B = -B^-1 a_q solves L1^T y_B = -l(q) (L1
+  // the unit lower factor, l(q) the multipliers of q): back substitution, each sum ordered so
+  // that the newest term comes last (the dependency chain is one multiply-add per step).
   int q[2] = {0, 0};
   int nq = 0;
   for (int i = 0; i < kCables; ++i) {
@@ -115,9 +117,15 @@ bool reduce(const OtdProblem& p, Reduced& r) {
   }
   Tensions v[2];
   for (int c = 0; c < 2; ++c) {
+    double y[kWrenchDim];
+    for (int k = kWrenchDim - 1; k >= 0; --k) {
+      double acc = -r.l[k](q[c]);
+      for (int j = kWrenchDim - 1; j > k; --j) acc -= r.l[k](r.piv[j]) * y[j];
+      y[k] = acc;
+    }
     v[c].setZero();
     v[c](q[c]) = 1.0;
-    for (int k = kWrenchDim - 1; k >= 0; --k) v[c](r.piv[k]) -= v[c].dot(r.l[k]);
+    for (int k = 0; k < kWrenchDim; ++k) v[c](r.piv[k]) = y[k];
   }
   // Orthonormal by Gram-Schmidt, twice for orthogonality to rounding.
   r.n0 = v[0] / v[0].norm();
@@ -143,9 +151,13 @@ Tensions particular(const Reduced& r, const Wrench& h) {
     for (int k = 0; k < j; ++k) acc -= r.u[k][j] * w[k];
     w[j] = acc * r.inv_piv[j];
   }
+  for (int k = kWrenchDim - 1; k >= 0; --k) {
+    double acc = w[k];
+    for (int j = kWrenchDim - 1; j > k; --j) acc -= r.l[k](r.piv[j]) * w[j];
+    w[k] = acc;
+  }
   Tensions x = Tensions::Zero();
   for (int k = 0; k < kWrenchDim; ++k) x(r.piv[k]) = w[k];
-  for (int k = kWrenchDim - 1; k >= 0; --k) x(r.piv[k]) -= r.l[k].dot(x);
   return x - r.n0 * r.n0.dot(x) - r.n1 * r.n1.dot(x);
 }
 
@@ -163,6 +175,7 @@ struct HalfPlanes {
   double ax[kRows];
   double ay[kRows];
   double b[kRows];  // the exact bound, not relaxed
+  double inv_norm[kRows];
   int n{0};
   bool fixed_infeasible{false};  // a cable fixed by W alone lies outside its bounds
 };
@@ -175,15 +188,19 @@ void half_planes(const Reduced& r, const Tensions& sp, double tol, HalfPlanes& h
     if (r.eq[i]) continue;
     const double up = r.hi(i) - sp(i);
     const double dn = sp(i) - r.lo(i);
-    if (r.n0[i] * r.n0[i] + r.n1[i] * r.n1[i] < kTinyRow2) {  // this cable's tension is fixed by W alone
+    const double n2 = r.n0[i] * r.n0[i] + r.n1[i] * r.n1[i];
+    if (n2 < kTinyRow2) {  // this cable's tension is fixed by W alone
       if (up < -tol || dn < -tol) hp.fixed_infeasible = true;
       continue;
     }
+    const double inv_norm = 1.0 / std::sqrt(n2);
     hp.ax[hp.n] = r.n0[i];
     hp.ay[hp.n] = r.n1[i];
+    hp.inv_norm[hp.n] = inv_norm;
     hp.b[hp.n++] = up;
     hp.ax[hp.n] = -r.n0[i];
     hp.ay[hp.n] = -r.n1[i];
+    hp.inv_norm[hp.n] = inv_norm;
     hp.b[hp.n++] = dn;
   }
 }
@@ -200,9 +217,10 @@ Vec2 project(const Line& l) {
 // The intersection of two lines, false when (nearly) parallel.
 bool intersect(const Line& l1, const Line& l2, Vec2& x) {
   const double det = l1.ax * l2.ay - l1.ay * l2.ax;
-  const double scale = std::sqrt((l1.ax * l1.ax + l1.ay * l1.ay) * (l2.ax * l2.ax + l2.ay * l2.ay));
-  if (!(std::fabs(det) > 1e-12 * scale)) return false;
-  x = Vec2((l1.b * l2.ay - l2.b * l1.ay) / det, (l1.ax * l2.b - l2.ax * l1.b) / det);
+  // |det| <= 1e-12 |a1| |a2|, squared.
+  if (!(det * det > 1e-24 * (l1.ax * l1.ax + l1.ay * l1.ay) * (l2.ax * l2.ax + l2.ay * l2.ay))) return false;
+  const double inv = 1.0 / det;
+  x = Vec2((l1.b * l2.ay - l2.b * l1.ay) * inv, (l1.ax * l2.b - l2.ax * l1.b) * inv);
   return x.allFinite();
 }
 
@@ -254,13 +272,14 @@ bool equalities_hold(const Reduced& r, const Tensions& sp, const Vec2& x, double
 
 int most_violated(const HalfPlanes& hp, const Vec2& x, double tol) {
   int p = -1;
-  double worst = tol;
+  double worst = 0.0;
   for (int j = 0; j < hp.n; ++j) {
     const double v = hp.ax[j] * x.x() + hp.ay[j] * x.y() - hp.b[j];
-    if (v > worst) {
-      worst = v;
-      p = j;
-    }
+    // Violated beyond tol (in sigma); the deepest by distance (v / |a|) is added first.
+    const double depth = v > tol ? v * hp.inv_norm[j] : 0.0;
+    const bool deeper = depth > worst;
+    p = deeper ? j : p;
+    worst = deeper ? depth : worst;
   }
   return p;
 }
@@ -381,11 +400,13 @@ QpOut min_norm_point(const Reduced& r, const Tensions& sp, double tol) {
 
 // ---- a 3-variable LP: maximize x(2) s.t. G_j . x <= b_j, E_k . x = e_k ----
 
+constexpr int kLpRows = kRows + 2;
+
 struct Lp3 {
-  double gx[kRows + 2];
-  double gy[kRows + 2];
-  double gz[kRows + 2];
-  double b[kRows + 2];
+  double gx[kLpRows];
+  double gy[kLpRows];
+  double gz[kLpRows];
+  double b[kLpRows];
   int m{0};
   Vec3 E[kCables];
   double e[kCables];
@@ -420,9 +441,11 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
     }
     return false;
   };
+  bool is_act[kLpRows] = {};
   auto add = [&](int id) {
     ga[na] = row(id);
     act[na++] = id;
+    if (id >= 0) is_act[id] = true;
   };
   for (int i = 0; i < lp.k && na < 3; ++i) {
     if (independent(lp.E[i])) add(-i - 1);
@@ -445,22 +468,25 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
       d.setZero();
     }
     if (d.norm() > 1e-12) {
-      double tmin = kInf;
+      // Ratio test: the smallest step n_j / gd_j over the blocking rows, compared as cross
+      // products (one division for the winner, none per row); ties keep the lowest index.
       int jmin = -1;
+      double bn = 1.0;
+      double bd = 0.0;
       for (int j = 0; j < lp.m; ++j) {
         const double gd = lp.gx[j] * d.x() + lp.gy[j] * d.y() + lp.gz[j] * d.z();
-        if (gd <= 1e-14 * std::sqrt(lp.gx[j] * lp.gx[j] + lp.gy[j] * lp.gy[j] + lp.gz[j] * lp.gz[j])) continue;
-        bool is_active = false;
-        for (int i = 0; i < na; ++i) is_active = is_active || act[i] == j;
-        if (is_active) continue;
-        const double t = std::max(0.0, (lp.b[j] - (lp.gx[j] * o.x.x() + lp.gy[j] * o.x.y() + lp.gz[j] * o.x.z())) / gd);
-        if (t < tmin) {
-          tmin = t;
-          jmin = j;
-        }
+        // gd <= 1e-14 |g_j| is not blocking (squared: no square root per row).
+        const bool blocking = gd > 0.0 &&
+                              gd * gd > 1e-28 * (lp.gx[j] * lp.gx[j] + lp.gy[j] * lp.gy[j] + lp.gz[j] * lp.gz[j]) &&
+                              !is_act[j];
+        const double n = std::max(0.0, lp.b[j] - (lp.gx[j] * o.x.x() + lp.gy[j] * o.x.y() + lp.gz[j] * o.x.z()));
+        const bool better = blocking && n * bd < bn * gd;
+        jmin = better ? j : jmin;
+        bn = better ? n : bn;
+        bd = better ? gd : bd;
       }
       if (jmin < 0) return o;  // unbounded: cannot happen with paired tension bounds
-      o.x += tmin * d;
+      o.x += (bn / bd) * d;
       add(jmin);
       continue;
     }
@@ -507,6 +533,7 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
       }
       return o;
     }
+    is_act[act[drop]] = false;
     for (int i = drop; i + 1 < na; ++i) {
       act[i] = act[i + 1];
       ga[i] = ga[i + 1];
@@ -598,15 +625,22 @@ Tensions sigma_of(const Reduced& r, const Tensions& sp, const Vec2& lambda) {
   return s;
 }
 
+// Every input entry finite: x * 0 is 0 for a finite x and NaN for an infinite or NaN one, so one
+// vectorized sum tells (a sum of the values themselves could overflow).
+bool finite_input(const OtdProblem& p) {
+  double z = (p.W.array() * 0.0).sum() + (p.h.array() * 0.0).sum() + (p.tau_min.array() * 0.0).sum() +
+             (p.tau_max.array() * 0.0).sum() + (p.g.array() * 0.0).sum();
+  if (p.scale_from_ref) z += (p.h_ref.array() * 0.0).sum();
+  return z == 0.0;
+}
+
 }  // namespace
 
 OtdResult solve_otd(const OtdProblem& p) noexcept {
   OtdResult res;
   res.tau = p.tau_min;
   res.h_used = p.h;
-  if (!p.W.allFinite() || !p.h.allFinite() || !p.tau_min.allFinite() || !p.tau_max.allFinite() || !p.g.allFinite() ||
-      (p.g.array() <= 0.0).any() || (p.tau_max.array() < p.tau_min.array()).any() ||
-      (p.scale_from_ref && !p.h_ref.allFinite())) {
+  if (!finite_input(p) || !((p.g.array() > 0.0) && (p.tau_max.array() >= p.tau_min.array())).all()) {
     res.status = OtdStatus::BadInput;
     return res;
   }
