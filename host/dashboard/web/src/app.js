@@ -27,7 +27,7 @@ function buildReels() {
         <div class="nums"><span class="t">--</span> / <span class="s">--</span> N</div>
         <div class="nums">L <span class="len">--</span> m, v <span class="v">--</span> m/s</div>
         <div class="fault"></div>
-        <div class="wd">age <span class="age">--</span> cyc, bus rej <span class="rej">--</span></div>
+        <div class="wd" title="the age of its last status in bridge cycles; the receive errors on its bus">age <span class="age">--</span> cyc, bus err <b class="rej">--</b></div>
         <div class="wd wdc" title="the reel's own watchdog counters (its heartbeat): host timeouts, late control periods, rejected frames, withheld IWDG kicks, cause of its last reset">
           hto <b class="hto">--</b> late <b class="late">--</b> rx <b class="rxe">--</b> wdg <b class="wdg">--</b> <span class="boot">--</span></div>`;
       row.appendChild(d);
@@ -56,7 +56,7 @@ function buildPlatforms() {
   }
 }
 
-function renderReel(p, r, tauMin, tauMax) {
+function renderReel(p, r, tauMin, tauMax, busErrors) {
   const d = $(`reel-${p}-${r.node}`);
   if (!d) return;
   d.className = `reel state-${r.state}${r.live ? '' : ' dead'}`;
@@ -74,7 +74,9 @@ function renderReel(p, r, tauMin, tauMax) {
   d.querySelector('.fault').textContent = r.fault_names ? `fault: ${r.fault_names}` : '';
   d.dataset.faults = String(r.faults);
   d.querySelector('.age').textContent = r.age_cycles;
-  d.querySelector('.rej').textContent = r.rx_rejects;
+  const rej = d.querySelector('.rej');
+  rej.textContent = busErrors;
+  rej.className = `rej${busErrors > 0 ? ' warn' : ''}`;
   const wdc = d.querySelector('.wdc');
   const setCount = (cls, v) => {
     const b = wdc.querySelector(cls);
@@ -199,7 +201,7 @@ function render(s) {
   renderMachine(s.machine);
   for (let p = 0; p < 2; ++p) {
     const ps = s.platforms[p];
-    for (const r of ps.reels) renderReel(p, r, ps.tau_min_N, ps.tau_max_N);
+    for (const r of ps.reels) renderReel(p, r, ps.tau_min_N, ps.tau_max_N, ps.buses[r.node >> 2].errors);
     renderPlatform(p, ps, slow);
   }
   if (slow) renderTiming(s);
