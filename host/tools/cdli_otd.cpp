@@ -63,6 +63,7 @@ int run() {
         vec(j, "h_ref", 6, p.h_ref.data(), false);
         p.scale_from_ref = true;
       }
+      p.count_polygon_vertices = true;
       const cdli::mech::OtdResult r = cdli::mech::solve_otd(p);
       out["tau"] = std::vector<double>(r.tau.data(), r.tau.data() + kCables);
       out["status"] = cdli::mech::to_string(r.status);

@@ -28,11 +28,16 @@ endforeach()
 target_link_libraries(mech_test_kinematics PRIVATE cdli_plant)
 target_link_libraries(mech_test_noalloc PRIVATE cdli_test_alloc)
 
-# cdli-otd answers a hand-checked problem (W = [I 1 -1], h = 10: tau_7 - tau_6 >= 20 binds).
+# cdli-otd answers a hand-checked problem (W = [I 1 -1], h = 10: tau_i = 10 - tau_6 + tau_7, so the
+# polygon in (tau_6, tau_7) is the triangle (30, 50), (30, 2000), (1980, 2000); the optimum is its
+# vertex (30, 50) with the six others at 30; the margin is 1950 / 3 = 650 N). The 7 bounds active
+# at one vertex leave rounding in the last digit (1e-14 N) on some of them: accepted below 1e-11 N.
+set(T30 "30\\.0(0000000000[0-9]*)?")
+set(T50 "(50\\.00000000000[0-9]*|50\\.0|49\\.99999999999[0-9]*)")  # CMake regex: at most 9 groups
 add_test(NAME mech.cdli_otd_tool COMMAND sh -c
   "echo '{\"W\":[[1,0,0,0,0,0,1,-1],[0,1,0,0,0,0,1,-1],[0,0,1,0,0,0,1,-1],[0,0,0,1,0,0,1,-1],[0,0,0,0,1,0,1,-1],[0,0,0,0,0,1,1,-1]],\"h\":[10,10,10,10,10,10],\"tau_min\":30,\"tau_max\":2000}' | $<TARGET_FILE:cdli-otd>")
-set_tests_properties(mech.cdli_otd_tool PROPERTIES
-  PASS_REGULAR_EXPRESSION "\"status\":\"ok\",\"tau\":\\[30\\.0[0-9]*,30\\.0,30\\.0,30\\.0,30\\.0,30\\.0[0-9]*,30\\.0,50\\.0")
+set_tests_properties(mech.cdli_otd_tool PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"margin_N\":(650\\.0|649\\.99999999)[0-9]*,\"scale\":1\\.0,\"status\":\"ok\",\"tau\":\\[${T30},${T30},${T30},${T30},${T30},${T30},${T30},${T50}\\],\"vertices\":3}")
 
 # The proof of what docs/mechanics.md claims for the shipped anchors: the 67 kg walker's loads
 # (push 1.2 BW, shear 0.3 BW, CoP along the foot, free moment, the platform's inertia) over the

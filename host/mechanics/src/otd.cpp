@@ -398,6 +398,53 @@ QpOut min_norm_point(const Reduced& r, const Tensions& sp, double tol) {
   return min_norm_enumerate(hp, el, r, sp, tol);
 }
 
+// ---- the polygon itself (diagnostics only: OtdProblem::count_polygon_vertices) ----
+
+struct Polygon {
+  Vec2 v[kRows + 4];
+  int n{0};
+};
+
+// Keeps a . x <= b (Sutherland-Hodgman on one half-plane).
+void clip(const Polygon& in, double ax, double ay, double b, Polygon& out) {
+  out.n = 0;
+  for (int i = 0; i < in.n; ++i) {
+    const Vec2& P = in.v[i];
+    const Vec2& Q = in.v[(i + 1) % in.n];
+    const double sp = b - (ax * P.x() + ay * P.y());
+    const double sq = b - (ax * Q.x() + ay * Q.y());
+    if (sp >= 0.0) out.v[out.n++] = P;
+    if ((sp >= 0.0) != (sq >= 0.0)) out.v[out.n++] = P + (sp / (sp - sq)) * (Q - P);
+  }
+}
+
+// The vertex count of the feasible polygon (half-planes relaxed by tol), cut out of a square
+// that provably holds it: |lambda| = |sigma - sigma_p| <= |sigma|. A segment counts 2, a point 1.
+int polygon_vertex_count(const Reduced& r, const Tensions& sp, double tol, const QpOut& qp) {
+  if (!qp.feasible) return 0;
+  if (r.n_eq > 0) {
+    const EqualityLines el = equality_lines(r, sp, tol);
+    return el.n >= 2 ? 1 : (el.n == 1 ? 2 : 0);
+  }
+  HalfPlanes hp;
+  half_planes(r, sp, tol, hp);
+  const double R = 2.0 * std::sqrt(r.lo.cwiseAbs().cwiseMax(r.hi.cwiseAbs()).squaredNorm()) + 1.0;
+  Polygon A;
+  Polygon B;
+  A.n = 4;
+  A.v[0] = Vec2(-R, -R);
+  A.v[1] = Vec2(R, -R);
+  A.v[2] = Vec2(R, R);
+  A.v[3] = Vec2(-R, R);
+  Polygon* cur = &A;
+  Polygon* nxt = &B;
+  for (int j = 0; j < hp.n && cur->n > 0; ++j) {
+    clip(*cur, hp.ax[j], hp.ay[j], hp.b[j] + tol, *nxt);
+    std::swap(cur, nxt);
+  }
+  return cur->n;
+}
+
 // ---- a 3-variable LP: maximize x(2) s.t. G_j . x <= b_j, E_k . x = e_k ----
 
 constexpr int kLpRows = kRows + 2;
@@ -656,6 +703,7 @@ OtdResult solve_otd(const OtdProblem& p) noexcept {
   const QpOut qp = min_norm_point(r, sp, tol_s);
   const Vec2 start = qp.feasible ? qp.lambda : equality_start(r, sp);
   const MarginOut m = margin(r, sp, start, tol);
+  if (p.count_polygon_vertices) res.polygon_vertices = polygon_vertex_count(r, sp, tol_s, qp);
   res.margin_N = m.eps;
   res.lp_iterations = m.iterations;
   res.margin_exact = m.exact;

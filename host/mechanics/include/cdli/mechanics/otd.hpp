@@ -37,6 +37,9 @@ struct OtdProblem {
   Tensions g{Tensions::Ones()};  // diagonal of G, > 0
   bool scale_from_ref{false};
   Wrench h_ref{Wrench::Zero()};
+  // Diagnostics for tools (cdli-otd): also count the feasible polygon's vertices by clipping.
+  // Off on the 1 kHz path, where it would cost a third of the solve.
+  bool count_polygon_vertices{false};
 };
 
 struct OtdResult {
@@ -45,7 +48,7 @@ struct OtdResult {
   double margin_N{0.0};  // for the requested h
   double scale{1.0};     // h_used = h_ref + scale (h - h_ref) when Scaled
   Wrench h_used{Wrench::Zero()};
-  int polygon_vertices{0};  // of the feasible null-space polygon (0 when empty)
+  int polygon_vertices{-1};  // of the feasible null-space polygon (0 when empty), -1 unless counted
   int lp_iterations{0};
   bool margin_exact{true};  // false only if the LP hit its iteration bound
 };
