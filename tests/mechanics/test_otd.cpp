@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <random>
+#include <string>
 
 #include "cdli/mechanics/kinematics.hpp"
 #include "cdli/mechanics/otd.hpp"
@@ -70,6 +71,52 @@ OtdProblem random_problem(std::mt19937_64& rng, const Machine& m, int kind) {
 
 double max_violation(const OtdProblem& p, const Tensions& t) {
   return std::max((p.tau_min - t).maxCoeff(), (t - p.tau_max).maxCoeff());
+}
+
+// Sufficient optimality conditions of the convex QP at tau: W tau = h, the bounds, and
+// G tau = W^T nu + mu with mu >= 0 on active lower bounds and <= 0 on active upper ones (nu
+// fitted on the free cables). False with the reason otherwise.
+bool kkt_certificate(const OtdProblem& p, const Tensions& tau, std::string& why) {
+  const double tol = otd_feasibility_tol(p);
+  const double res = (p.W * tau - p.h).cwiseAbs().maxCoeff();
+  if (res > 1e-8 * (1.0 + p.h.cwiseAbs().maxCoeff())) {
+    why = "W tau - h = " + std::to_string(res);
+    return false;
+  }
+  if (max_violation(p, tau) > tol) {
+    why = "bounds violated by " + std::to_string(max_violation(p, tau));
+    return false;
+  }
+  const Tensions grad = p.g.cwiseProduct(tau);
+  std::array<bool, kCables> active{};
+  int n_free = 0;
+  for (int i = 0; i < kCables; ++i) {
+    active[static_cast<std::size_t>(i)] = tau(i) <= p.tau_min(i) + 1e-7 || tau(i) >= p.tau_max(i) - 1e-7;
+    n_free += active[static_cast<std::size_t>(i)] ? 0 : 1;
+  }
+  Eigen::Matrix<double, Eigen::Dynamic, 6> A(n_free, 6);
+  Eigen::VectorXd b(n_free);
+  int row = 0;
+  for (int i = 0; i < kCables; ++i) {
+    if (active[static_cast<std::size_t>(i)]) continue;
+    A.row(row) = p.W.col(i).transpose();
+    b(row++) = grad(i);
+  }
+  const Eigen::Matrix<double, 6, 1> nu = A.colPivHouseholderQr().solve(b);
+  if ((A * nu - b).cwiseAbs().maxCoeff() > 1e-6 * (1.0 + b.cwiseAbs().maxCoeff())) {
+    why = "stationarity residual " + std::to_string((A * nu - b).cwiseAbs().maxCoeff());
+    return false;
+  }
+  for (int i = 0; i < kCables; ++i) {
+    if (!active[static_cast<std::size_t>(i)]) continue;
+    const double mu = grad(i) - p.W.col(i).dot(nu);
+    const double slack = 1e-6 * (1.0 + std::fabs(grad(i)));
+    if ((tau(i) <= p.tau_min(i) + 1e-7 && mu < -slack) || (tau(i) >= p.tau_max(i) - 1e-7 && mu > slack)) {
+      why = "multiplier of cable " + std::to_string(i) + " has the wrong sign: " + std::to_string(mu);
+      return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -473,4 +520,166 @@ TEST(OtdInput, SingularWrenchMatrixIsInfeasible) {
   const OtdResult r = solve_otd(p);
   EXPECT_EQ(r.status, OtdStatus::Infeasible);
   EXPECT_TRUE(r.tau.allFinite());
+}
+
+// Two independent constructions of the feasible set agree: the dual active set's verdict (the
+// solver's status) and the polygon cut out by Sutherland-Hodgman clipping (the diagnostic
+// vertex count) on random feasible and infeasible problems; the bounded polygon has >= 3
+// vertices, a segment 2 and a point 1 (flagged cables).
+TEST(OtdPolygon, ClippedPolygonIsNonEmptyExactlyWhenTheSolverFindsTheOptimum) {
+  const Machine m = shipped_machine();
+  std::mt19937_64 rng(21);
+  int ok = 0;
+  int infeasible = 0;
+  for (int c = 0; c < 4000; ++c) {
+    OtdProblem p = random_problem(rng, m, c % 4);
+    const OtdResult fast = solve_otd(p);
+    p.count_polygon_vertices = true;
+    const OtdResult r = solve_otd(p);
+    EXPECT_EQ(fast.polygon_vertices, -1);  // not counted on the per-cycle path
+    ASSERT_EQ(fast.status, r.status);
+    EXPECT_EQ(fast.tau, r.tau);
+    if (std::fabs(r.margin_N) < 1e-6) continue;  // either way by rounding
+    if (r.status == OtdStatus::Ok) {
+      ++ok;
+      int fixed = 0;
+      for (int i = 0; i < kCables; ++i) fixed += p.tau_max(i) == p.tau_min(i) ? 1 : 0;
+      EXPECT_GE(r.polygon_vertices, fixed == 0 ? 3 : (fixed == 1 ? 2 : 1)) << "case " << c;
+    } else {
+      ++infeasible;
+      EXPECT_EQ(r.polygon_vertices, 0) << "case " << c << " margin " << r.margin_N;
+    }
+  }
+  EXPECT_GT(ok, 1000);
+  EXPECT_GT(infeasible, 1000);
+}
+
+// Shrinking every bound by s (tau_min + s, tau_max - s) moves the largest eps by exactly s, so
+// the margin must be eps* - s: positive inside, zero where the polygon is a single point (the
+// max-margin tension itself, which must be returned and match the oracle), negative beyond.
+TEST(OtdMargin, ShrinkingTheBoundsBySShiftsTheMarginBySUpToTheSinglePointPolygonAndBeyond) {
+  const Machine m = shipped_machine();
+  std::mt19937_64 rng(22);
+  int point_polygons = 0;
+  for (int c = 0; c < 300; ++c) {
+    OtdProblem p = random_problem(rng, m, c % 4);
+    for (int i = 0; i < kCables; ++i) p.tau_max(i) = std::max(p.tau_max(i), p.tau_min(i) + 50.0);  // no flags
+    const OtdResult r0 = solve_otd(p);
+    // Cables narrower than 2 eps* would become fixed (or inverted) when shrunk: not this case.
+    if (!(r0.margin_N > 1.0) || (p.tau_max - p.tau_min).minCoeff() < 2.0 * r0.margin_N + 1.0) continue;
+    for (const double f : {0.5, 1.0, 1.0 + 1e-3}) {
+      const double s = f * r0.margin_N;
+      OtdProblem q = p;
+      q.tau_min.array() += s;
+      q.tau_max.array() -= s;
+      const OtdResult r = solve_otd(q);
+      EXPECT_NEAR(r.margin_N, r0.margin_N - s, 1e-6 * (1.0 + r0.margin_N)) << "case " << c << " f " << f;
+      EXPECT_TRUE(r.margin_exact);
+      if (f < 1.0) {
+        EXPECT_EQ(r.status, OtdStatus::Ok);
+      } else if (f > 1.0) {
+        EXPECT_EQ(r.status, OtdStatus::Infeasible) << "case " << c;
+        EXPECT_EQ(r.tau, q.tau_min);
+      } else {
+        // The single-point polygon: within the feasibility tolerance, so solved, and that point
+        // is the only feasible tension: the oracle (active sets on all 8 tensions) agrees.
+        ++point_polygons;
+        ASSERT_EQ(r.status, OtdStatus::Ok) << "case " << c;
+        EXPECT_LE(max_violation(q, r.tau), otd_feasibility_tol(q));
+        EXPECT_LT((q.W * r.tau - q.h).cwiseAbs().maxCoeff(), 1e-8 * (1.0 + q.h.cwiseAbs().maxCoeff()));
+        const auto o = brute_force_otd(q.W, q.h, q.tau_min, q.tau_max, q.g, 1e-7);
+        if (o.feasible) {
+          EXPECT_LT((r.tau - o.tau).cwiseAbs().maxCoeff(), 1e-4) << "case " << c;
+        }
+      }
+    }
+  }
+  EXPECT_GT(point_polygons, 50);
+}
+
+// A nearly singular W: rank 5 plus a perturbation. Below the conditioning threshold (1e-10 of
+// the largest pivot) the pose counts as singular (infeasible, margin -inf); a merely
+// ill-conditioned W (1e-6) is still solved exactly, as the brute-force oracle says.
+TEST(OtdInput, NearlySingularWrenchMatrixIsSingularBelowTheThresholdAndExactAbove) {
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int solved = 0;
+  for (int c = 0; c < 200; ++c) {
+    OtdProblem p;
+    for (int r = 0; r < 6; ++r) {
+      for (int i = 0; i < kCables; ++i) p.W(r, i) = n(rng);
+    }
+    // Row 5 a combination of rows 0..4: rank 5, then perturbed by delta.
+    const double delta = c % 2 == 0 ? 1e-14 : 1e-6;
+    Eigen::Matrix<double, 1, kCables> pert;
+    for (int i = 0; i < kCables; ++i) pert(i) = n(rng);
+    p.W.row(5) = 0.3 * p.W.row(0) - 0.7 * p.W.row(2) + 0.2 * p.W.row(4) + delta * pert;
+    p.tau_min.setConstant(10.0);
+    p.tau_max.setConstant(1000.0);
+    Tensions t0;
+    for (int i = 0; i < kCables; ++i) t0(i) = 10.0 + 990.0 * u(rng);
+    p.h = p.W * t0;
+    const OtdResult r = solve_otd(p);
+    if (c % 2 == 0) {
+      EXPECT_EQ(r.status, OtdStatus::Infeasible) << "case " << c;
+      EXPECT_EQ(r.margin_N, -kInf);
+      EXPECT_TRUE(r.tau.allFinite());
+      continue;
+    }
+    ASSERT_NE(r.status, OtdStatus::BadInput);
+    if (std::fabs(r.margin_N) < 1e-6) continue;
+    // The oracle's own 16 x 16 KKT elimination loses digits here (its W tau - h is 1e-8, ours
+    // 1e-12, and now and then it misses the feasible set), so a solution is certified directly:
+    // W tau = h, the bounds and the KKT signs; an infeasible verdict must agree with the oracle.
+    if (r.status == OtdStatus::Ok) {
+      ++solved;
+      EXPECT_GT(r.margin_N, 0.0);
+      std::string why;
+      EXPECT_TRUE(kkt_certificate(p, r.tau, why)) << "case " << c << ": " << why;
+    } else {
+      EXPECT_LT(r.margin_N, 0.0);
+      EXPECT_FALSE(brute_force_otd(p.W, p.h, p.tau_min, p.tau_max, p.g, otd_feasibility_tol(p)).feasible)
+          << "case " << c << " margin " << r.margin_N;
+    }
+  }
+  EXPECT_GT(solved, 50);
+}
+
+// Two cables with nearly the same wrench column (1e-9 apart) give nearly parallel half-planes;
+// their vertices are ill-conditioned but the optimum must still match the oracle.
+TEST(OtdOracle, NearlyParallelHalfPlanesMatchTheOracle) {
+  std::mt19937_64 rng(24);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int feasible = 0;
+  for (int c = 0; c < 400; ++c) {
+    OtdProblem p;
+    for (int r = 0; r < 6; ++r) {
+      for (int i = 0; i < kCables; ++i) p.W(r, i) = n(rng);
+    }
+    for (int r = 0; r < 6; ++r) p.W(r, 1) = p.W(r, 0) * (1.0 + 1e-9 * n(rng));
+    for (int i = 0; i < kCables; ++i) {
+      p.tau_min(i) = 50.0 * u(rng);
+      p.tau_max(i) = p.tau_min(i) + 100.0 + 900.0 * u(rng);
+    }
+    Tensions t0;
+    for (int i = 0; i < kCables; ++i) t0(i) = p.tau_min(i) + u(rng) * (p.tau_max(i) - p.tau_min(i));
+    p.h = p.W * t0;
+    if (c % 2 == 1) {
+      for (int i = 0; i < 6; ++i) p.h(i) += 300.0 * n(rng);
+    }
+    const OtdResult r = solve_otd(p);
+    const auto o = brute_force_otd(p.W, p.h, p.tau_min, p.tau_max, p.g, otd_feasibility_tol(p));
+    ASSERT_TRUE(r.tau.allFinite());
+    if (std::fabs(r.margin_N) < 1e-6) continue;
+    ASSERT_EQ(r.status == OtdStatus::Ok, o.feasible) << "case " << c << " margin " << r.margin_N;
+    if (!o.feasible) continue;
+    ++feasible;
+    // Cables 0 and 1 pull alike: only their sum is well determined by W tau = h, the split
+    // comes from the cost; compare the costs and the sum tightly, each tension loosely.
+    EXPECT_NEAR(0.5 * r.tau.dot(p.g.cwiseProduct(r.tau)), o.cost, 1e-6 * (1.0 + o.cost)) << "case " << c;
+    EXPECT_LT((r.tau - o.tau).cwiseAbs().maxCoeff(), 1e-3) << "case " << c;
+  }
+  EXPECT_GT(feasible, 50);
 }
