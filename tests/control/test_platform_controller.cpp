@@ -81,6 +81,45 @@ TEST(PlatformController, RoundTrip_PoseTwistAndAccelerationOfAQuadraticTrajector
               worst_a);
 }
 
+// GIVEN the same kind of trajectory with an IMU whose samples are the exact motion at its
+// mounting point (gyro = omega, specific force = a_imu - g in its axes); WHEN the cycle runs with
+// the gyro rate and the velocity fusion on THEN the twist's angular part is the gyro's (exactly:
+// the DKP's differenced rotation, noisy on the plate's 0.12 m width, is not used) and the fused
+// linear velocity is the trajectory's (the IMU's acceleration and the DKP's velocity agree).
+TEST(PlatformController, GyroRateAndFusedVelocity_MatchAnExactTrajectoryWithAnImu) {
+  const mech::PlatformModel& pm = machine().platform[0];
+  PlatformControllerConfig cfg;
+  ASSERT_TRUE(cfg.gyro_rate);
+  PlatformController pc(machine(), 0, cfg);
+  const mech::Vec3 v0(0.3, -0.1, 0.2), a(1.5, 0.5, -2.0), w(0.2, -0.3, 0.1);
+  const mech::Vec3 g(0.0, 0.0, -mech::kGravity_m_s2);
+  double t = 0.0, worst_w = 0.0, worst_v = 0.0;
+  for (int k = 0; k < 60; ++k) {
+    const double dt = 1e-3;
+    t += dt;
+    mech::Pose pose;
+    pose.p = pm.home.p + v0 * t + 0.5 * a * t * t;
+    pose.Q = mech::rotvec_exp(w * t) * pm.home.Q;
+    PlatformInputs in = inputs_at(pm, pose, t, dt);
+    const mech::Vec3 r = pose.Q * pm.imu_PF;  // F/T origin -> IMU
+    const mech::Vec3 a_imu = a + w.cross(w.cross(r));
+    const mech::Mat3 R = pose.Q * pm.imu_rot_PF;  // IMU axes -> G_g
+    in.imu_valid = true;
+    in.imu.t_s = t;
+    in.imu.gyro_imu_rad_s = R.transpose() * w;
+    in.imu.specific_force_imu_m_s2 = R.transpose() * (a_imu - g);
+    const PlatformOutputs& o = pc.step(in);
+    ASSERT_EQ(o.dkp_status, mech::DkpStatus::Ok) << "cycle " << k;
+    if (k < 5) continue;
+    EXPECT_EQ(o.flags & kFlagImuInvalid, 0U);
+    worst_w = std::max(worst_w, (o.twist_G.tail<3>() - w).norm());
+    worst_v = std::max(worst_v, (o.twist_G.head<3>() - (v0 + a * t)).norm());
+  }
+  EXPECT_LT(worst_w, 1e-9);
+  EXPECT_LT(worst_v, 1e-9);
+  std::printf("[ figure ] gyro rate: omega %.2e rad/s, fused v %.2e m/s\n", worst_w, worst_v);
+}
+
 TEST(PlatformController, Otd_SetpointsSolveWtauEqualsHcAndStayInTheBounds_IndependentW) {
   // GIVEN random poses near home and random foot actions in free space; THEN every cycle's
   // tensions satisfy W tau = h_c (W written from the geometry) when the OTD says ok, and

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace cdli::control {
 
@@ -205,8 +206,23 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
       // The F/T origin's acceleration for the penetration rates: (1)'s third row back from the CoM.
       accel.head<3>() = mech::point_acceleration(a_cm, cm.omega_rad_s, omega_dot, Q, -pm_.com_PF);
       accel.tail<3>() = omega_dot;
+      if (cfg_.gyro_rate && mo.valid) {
+        twist.tail<3>() = cm.omega_rad_s;
+        omega = cm.omega_rad_s;
+        // Complementary: the IMU's acceleration integrated, pulled toward the DKP's velocity.
+        const double k = std::clamp(2.0 * std::numbers::pi * cfg_.velocity_fusion_hz * dt, 0.0, 1.0);
+        if (v_fused_ok_) {
+          v_fused_G_ += accel.head<3>() * dt;
+          v_fused_G_ += k * (mo.v_m_s - v_fused_G_);
+        } else {
+          v_fused_G_ = mo.v_m_s;
+        }
+        v_fused_ok_ = true;
+        twist.head<3>() = v_fused_G_;
+      }
     }
   }
+  if (!imu_used || !mo.valid) v_fused_ok_ = false;
   if (!imu_used) {
     o.flags |= kFlagImuInvalid;
     if (cfg_.imu_acceleration) {
@@ -307,6 +323,10 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
     omega_dot = omega_dot_filt_;
   }
   Wrench h_i = cfg_.inertia_compensation_scale * mech::inertia_wrench_cm(pm_, Q, a_cm, omega, omega_dot);
+  if (std::isfinite(cfg_.inertia_compensation_scale_rot)) {
+    h_i.tail<3>() =
+        cfg_.inertia_compensation_scale_rot * mech::inertia_wrench_cm(pm_, Q, Vec3::Zero(), omega, omega_dot).tail<3>();
+  }
   if (!h_i.allFinite()) h_i.setZero();
   const Wrench h_c = h_o + mech::compensation_cm(h_w, h_i);
 

@@ -904,6 +904,7 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
   po.step_s = cfg.plant_step_s;
   po.seed = cfg.seed;
   po.sensor_noise = cfg.sensor_noise;
+  po.reel_friction = cfg.reel_friction;
   im->plant = std::make_unique<sim::MachinePlant>(im->machine, po);
   im->sum.tau_min_N = im->machine.tension_min_N;
   im->sum.tau_max_N = im->machine.tension_max_N;
@@ -989,6 +990,7 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
     auto scene = vem::load_scene(cfg.scene_file, error);
     if (!scene) return nullptr;
     vem::VemConfig vc;
+    vc.contact_margin_m = cfg.vem_contact_margin_m;
     for (int k = 0; k < 2; ++k) {
       const auto& pm = im->machine.platform[static_cast<std::size_t>(k)];
       vc.foot[static_cast<std::size_t>(k)] = vem::FootBox{pm.foot_PF.lo, pm.foot_PF.hi};

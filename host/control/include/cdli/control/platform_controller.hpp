@@ -16,6 +16,7 @@
 // cables must produce, about the centre of mass (G_g), the OTD's right-hand side.
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include "cdli/haptics/contact_set.hpp"
 #include "cdli/haptics/foot_cycle.hpp"
@@ -117,6 +118,8 @@ struct PlatformControllerConfig {
   // (docs/sil.md) a free platform under the null-force law stays ACTIVE with s = 0.5 and a
   // 30 Hz filter, and diverges within 0.1 s at s = 1 and within 1.5 s at s = 0.7.
   double inertia_compensation_scale{0.5};
+  // The rotational part's own share (the moments I omega_dot + omega x I omega): NaN, the same.
+  double inertia_compensation_scale_rot{std::numeric_limits<double>::quiet_NaN()};
   // First-order low-pass of the IMU's centre-of-mass acceleration (Hz, 0: none): the filtered
   // feedback's gain s |L(jw)| stays below s at every frequency, and the IMU's noise is cut.
   double imu_accel_filter_hz{30.0};
@@ -139,6 +142,13 @@ struct PlatformControllerConfig {
   // variant drifts the pose and the measured one does not (docs/control.md); the closed loop
   // on the plant decides.
   bool stretch_from_setpoint{false};
+  // The twist the haptics and the limits use, from the IMU when it is valid: its gyro is the
+  // angular velocity (the DKP's rotation differenced at 1 kHz is noise on this plate: 37 um of
+  // length noise over its 0.12 m width is 0.6 mrad, 0.6 rad/s per cycle, which the roll servo's
+  // damping turned into +-40 N of setpoint noise per cycle); the linear velocity is the DKP's
+  // through a complementary filter with the IMU's acceleration (crossover velocity_fusion_hz).
+  bool gyro_rate{true};
+  double velocity_fusion_hz{20.0};
   // The safety hold (a controlled stop): a PD on the pose at the moment the hold began, in every
   // DOF (admittance), replacing h_o after a blend of hold_blend_s.
   double hold_kp_N_m{3.0e4};
@@ -232,6 +242,8 @@ class PlatformController {
   Wrench last_h_o_{Wrench::Zero()};
   Vec3 a_cm_filt_{Vec3::Zero()};
   Vec3 omega_dot_filt_{Vec3::Zero()};
+  Vec3 v_fused_G_{Vec3::Zero()};
+  bool v_fused_ok_{false};
   bool filt_init_{false};
   PlatformOutputs out_{};
   PlatformCounters counters_{};

@@ -29,6 +29,7 @@
 #include "cdli/sim/gait_source.hpp"
 #include "cdli/sim/machine_plant.hpp"
 #include "cdli/sim/walker.hpp"
+#include "cdli/vem/vem.hpp"
 
 namespace cdli::fw {
 class ReelController;
@@ -52,6 +53,7 @@ struct SilConfig {
   HostKind host{HostKind::kController};
   std::string scene_file;       // empty: no VEM (no contacts)
   double vem_latency_s{0.002};  // from the VEM's query to the host's hand-over
+  double vem_contact_margin_m{vem::VemConfig{}.contact_margin_m};
   GaitKind gait{GaitKind::kNone};
   std::string gait_file;  // an OpenSim .mot (GaitKind::kFile)
   double gait_speed_m_s{1.2};
@@ -66,6 +68,7 @@ struct SilConfig {
   std::uint32_t fw_period_us{200U};  // the firmware's control period (the MCU's 5 kHz)
   double plant_step_s{1.0e-4};
   bool sensor_noise{true};
+  bool reel_friction{true};  // false: frictionless reels (experiments: what the friction costs)
   // A constant foot wrench per platform, in G_g about the F/T origin (the load of the static
   // tests; the walker replaces it when it runs), applied from foot_wrench_from_s on.
   std::array<mech::Wrench, 2> foot_wrench_G{mech::Wrench::Zero(), mech::Wrench::Zero()};
