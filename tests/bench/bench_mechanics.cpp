@@ -107,6 +107,64 @@ void BM_Otd(benchmark::State& st) {
 }
 BENCHMARK(BM_Otd);
 
+// OTD alone over 1e6 random inputs, each a new problem built outside the timed region: poses
+// anywhere in the workspace box with its full tilt, light loads plus the weight and inertia
+// compensation, 10 % with one or two flagged cables, every 20th a heavy push; infeasible
+// wrenches are scaled toward the weight hold as the controller does (the costliest path).
+// Counters: median, p99.9 and max of one solve in ns (steady_clock around each call, its ~20 ns
+// included), the largest LP step count, and the share of scaled/infeasible results.
+void BM_OtdDistribution1e6(benchmark::State& st) {
+  const Machine& m = machine();
+  for (auto _ : st) {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> ns;
+    ns.reserve(1000000);
+    int max_lp = 0;
+    long scaled = 0;
+    long infeasible = 0;
+    for (std::size_t i = 0; i < 1000000; ++i) {
+      const PlatformModel& pm = m.platform[i & 1U];
+      Pose pose;
+      for (int a = 0; a < 3; ++a) pose.p(a) = pm.ws.lo(a) + u(rng) * (pm.ws.hi(a) - pm.ws.lo(a));
+      const double t = pm.ws_tilt_rad;
+      pose.Q = rpy_to_matrix((2 * u(rng) - 1) * t, (2 * u(rng) - 1) * t, (2 * u(rng) - 1) * t);
+      Kinematics k;
+      ikp(pm, pose, k);
+      Wrench h;
+      h << 40 * (u(rng) - 0.5), 40 * (u(rng) - 0.5), 60 + 80 * u(rng), 4 * (u(rng) - 0.5), 8 * (u(rng) - 0.5),
+          4 * (u(rng) - 0.5);
+      if (i % 20 == 0) h(2) += 1000.0;
+      const Wrench w = weight_wrench_cm(pm);
+      OtdProblem p = problem(k, h + compensation_cm(w, inertia_wrench_cm(pm, pose.Q, Vec3(u(rng), 0.2, 0.5),
+                                                                           Vec3(0.1, 0.2, 0.0), Vec3(1, 0, 0))));
+      if (u(rng) < 0.1) {
+        p.tau_max(static_cast<int>(u(rng) * kCables) % kCables) = m.tension_min_N;
+        if (u(rng) < 0.5) p.tau_max(static_cast<int>(u(rng) * kCables) % kCables) = m.tension_min_N;
+        p.tau_max = p.tau_max.cwiseMax(p.tau_min);
+      }
+      p.scale_from_ref = true;
+      p.h_ref = compensation_cm(w, Wrench::Zero());
+      const auto t0 = std::chrono::steady_clock::now();
+      const OtdResult r = solve_otd(p);
+      const auto t1 = std::chrono::steady_clock::now();
+      benchmark::DoNotOptimize(r);
+      ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+      max_lp = std::max(max_lp, r.lp_iterations);
+      scaled += r.status == OtdStatus::Scaled ? 1 : 0;
+      infeasible += r.status == OtdStatus::Infeasible ? 1 : 0;
+    }
+    std::sort(ns.begin(), ns.end());
+    st.counters["median_ns"] = ns[ns.size() / 2];
+    st.counters["p999_ns"] = ns[ns.size() * 999 / 1000];
+    st.counters["max_ns"] = ns.back();
+    st.counters["max_lp_steps"] = max_lp;
+    st.counters["scaled_pct"] = 1e-4 * static_cast<double>(scaled);
+    st.counters["infeasible_pct"] = 1e-4 * static_cast<double>(infeasible);
+  }
+}
+BENCHMARK(BM_OtdDistribution1e6)->Iterations(1)->Unit(benchmark::kMillisecond);
+
 void BM_Interference(benchmark::State& st) {
   const auto& in = inputs();
   Kinematics kl;

@@ -61,13 +61,20 @@ struct Reduced {
 // The index of the largest of 8 values, as a tournament of selects (no data-dependent branch,
 // no long compare chain); ties go to the lower index.
 int argmax8(const Tensions& v) {
-  const int i01 = v(1) > v(0) ? 1 : 0;
-  const int i23 = v(3) > v(2) ? 3 : 2;
-  const int i45 = v(5) > v(4) ? 5 : 4;
-  const int i67 = v(7) > v(6) ? 7 : 6;
-  const int i03 = v(i23) > v(i01) ? i23 : i01;
-  const int i47 = v(i67) > v(i45) ? i67 : i45;
-  return v(i47) > v(i03) ? i47 : i03;
+  int i[4];
+  double m[4];
+  for (int k = 0; k < 4; ++k) {
+    const bool hi = v(2 * k + 1) > v(2 * k);
+    i[k] = hi ? 2 * k + 1 : 2 * k;
+    m[k] = hi ? v(2 * k + 1) : v(2 * k);
+  }
+  const bool b1 = m[1] > m[0];
+  const bool b3 = m[3] > m[2];
+  const int i03 = b1 ? i[1] : i[0];
+  const double m03 = b1 ? m[1] : m[0];
+  const int i47 = b3 ? i[3] : i[2];
+  const double m47 = b3 ? m[3] : m[2];
+  return m47 > m03 ? i47 : i03;
 }
 
 bool reduce(const OtdProblem& p, Reduced& r) {
@@ -489,6 +496,8 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
     return false;
   };
   bool is_act[kLpRows] = {};
+  double gn2[kLpRows];
+  for (int j = 0; j < lp.m; ++j) gn2[j] = lp.gx[j] * lp.gx[j] + lp.gy[j] * lp.gy[j] + lp.gz[j] * lp.gz[j];
   auto add = [&](int id) {
     ga[na] = row(id);
     act[na++] = id;
@@ -523,9 +532,7 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
       for (int j = 0; j < lp.m; ++j) {
         const double gd = lp.gx[j] * d.x() + lp.gy[j] * d.y() + lp.gz[j] * d.z();
         // gd <= 1e-14 |g_j| is not blocking (squared: no square root per row).
-        const bool blocking = gd > 0.0 &&
-                              gd * gd > 1e-28 * (lp.gx[j] * lp.gx[j] + lp.gy[j] * lp.gy[j] + lp.gz[j] * lp.gz[j]) &&
-                              !is_act[j];
+        const bool blocking = gd > 0.0 && gd * gd > 1e-28 * gn2[j] && !is_act[j];
         const double n = std::max(0.0, lp.b[j] - (lp.gx[j] * o.x.x() + lp.gy[j] * o.x.y() + lp.gz[j] * o.x.z()));
         const bool better = blocking && n * bd < bn * gd;
         jmin = better ? j : jmin;
