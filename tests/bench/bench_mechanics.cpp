@@ -137,7 +137,7 @@ void BM_OtdDistribution1e6(benchmark::State& st) {
       if (i % 20 == 0) h(2) += 1000.0;
       const Wrench w = weight_wrench_cm(pm);
       OtdProblem p = problem(k, h + compensation_cm(w, inertia_wrench_cm(pm, pose.Q, Vec3(u(rng), 0.2, 0.5),
-                                                                           Vec3(0.1, 0.2, 0.0), Vec3(1, 0, 0))));
+                                                                         Vec3(0.1, 0.2, 0.0), Vec3(1, 0, 0))));
       if (u(rng) < 0.1) {
         p.tau_max(static_cast<int>(u(rng) * kCables) % kCables) = m.tension_min_N;
         if (u(rng) < 0.5) p.tau_max(static_cast<int>(u(rng) * kCables) % kCables) = m.tension_min_N;

@@ -64,9 +64,10 @@ int argmax8(const Tensions& v) {
   int i[4];
   double m[4];
   for (int k = 0; k < 4; ++k) {
-    const bool hi = v(2 * k + 1) > v(2 * k);
-    i[k] = hi ? 2 * k + 1 : 2 * k;
-    m[k] = hi ? v(2 * k + 1) : v(2 * k);
+    const int e = 2 * k;
+    const bool hi = v(e + 1) > v(e);
+    i[k] = hi ? e + 1 : e;
+    m[k] = hi ? v(e + 1) : v(e);
   }
   const bool b1 = m[1] > m[0];
   const bool b3 = m[3] > m[2];
