@@ -92,7 +92,7 @@ double ReelPlant::cable_tension(double x_m, double v_mps, double d_m, double d_r
 // (omega h)^2 / 24 < 2e-6 per radian, the stick/slip switching of the Karnopp friction is
 // resolved to 10 us, and the far-end motion is sampled finely. The current loop (first order,
 // tau = 80 us) is integrated exactly (zero-order hold of the command), so it sets no limit.
-bool ReelPlant::step(double dt_s) {
+bool ReelPlant::step(double dt_s, double* mean_tension_N) {
   if (!std::isfinite(dt_s) || (dt_s <= 0.0) || (dt_s > 1.0)) {
     return false;
   }
@@ -105,12 +105,24 @@ bool ReelPlant::step(double dt_s) {
   }
   const auto n = static_cast<std::uint32_t>(n_d);
   const double h_s = dt_s / n_d;
-  const double alpha = 1.0 - std::exp(-kTwoPi * p_.current_loop_bandwidth_Hz * h_s);
+  if (h_s != cached_h_s_) {
+    cached_h_s_ = h_s;
+    cached_alpha_ = 1.0 - std::exp(-kTwoPi * p_.current_loop_bandwidth_Hz * h_s);
+  }
+  double sum_N = 0.0;
   for (std::uint32_t k = 0U; k < n; ++k) {
-    substep(h_s, alpha);
+    substep(h_s, cached_alpha_);
+    sum_N += tension_N_;
+  }
+  if (mean_tension_N != nullptr) {
+    *mean_tension_N = sum_N / n_d;
+  }
+  if (dt_s != cached_dt_s_) {
+    cached_dt_s_ = dt_s;
+    cached_thermal_ = 1.0 - std::exp(-dt_s / p_.thermal_time_constant_s);
   }
   const double target_C = p_.ambient_temperature_C + p_.thermal_rise_CPerA2 * current_A_ * current_A_;
-  temperature_C_ += (target_C - temperature_C_) * (1.0 - std::exp(-dt_s / p_.thermal_time_constant_s));
+  temperature_C_ += (target_C - temperature_C_) * cached_thermal_;
   return true;
 }
 

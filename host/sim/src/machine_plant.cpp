@@ -110,8 +110,6 @@ void MachinePlant::step() {
     // The platform then takes each cable's mean tension over the step, so that the impulse it
     // receives is the one the cable gave the reel (momentum-consistent coupling: without it the
     // slack-taut transitions of a free platform leak ~0.7 %/s of energy at 10 kHz).
-    const int n_sub = std::max(1, static_cast<int>(std::ceil(h / 1.0e-5 - 1e-9)));
-    const double h_sub = h / static_cast<double>(n_sub);
     for (int j = 0; j < kCables; ++j) {
       const auto jj = static_cast<std::size_t>(j);
       const Vec3 b = s.p + s.Q * pm.attach_PF[jj];
@@ -120,12 +118,10 @@ void MachinePlant::step() {
       const Vec3 vb = s.v_cm + s.w.cross(b - c);
       plant::ReelPlant& reel = reels_[idx(k, j)];
       reel.set_far_end(d, ab.dot(vb) / d);
-      double sum_N = 0.0;
-      for (int i = 0; i < n_sub; ++i) {
-        (void)reel.step(h_sub);
-        sum_N += reel.tension_N();
-      }
-      mean_tension_N_[idx(k, j)] = sum_N / static_cast<double>(n_sub);
+      // One call: the reel substeps itself (max_substep_s, 10 us) and returns the mean tension.
+      double mean_N = reel.tension_N();
+      if (!reel.step(h, &mean_N)) mean_N = reel.tension_N();
+      mean_tension_N_[idx(k, j)] = mean_N;
     }
     // Then the platform, under the cables' pull at the end of the reel step, gravity and the foot.
     Wrench w = Wrench::Zero();

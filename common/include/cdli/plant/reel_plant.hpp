@@ -79,8 +79,10 @@ class ReelPlant {
   // The platform motion at the attachment point; the rate is held until the next call.
   void set_far_end(double distance_m, double rate_mps);
 
-  // Advances dt_s (<= 1 s; larger or non-finite values are ignored and return false).
-  bool step(double dt_s);
+  // Advances dt_s (<= 1 s; larger or non-finite values are ignored and return false). With
+  // mean_tension_N, also the mean of the cable tension over the internal substeps (what a body at
+  // the far end received over dt_s: the momentum-consistent coupling of a platform step).
+  bool step(double dt_s, double* mean_tension_N = nullptr);
 
   // Outputs the board reads.
   [[nodiscard]] std::uint16_t adc_counts();  // draws a new noise sample each call
@@ -142,6 +144,11 @@ class ReelPlant {
   std::uint16_t last_adc_{0U};
   std::int64_t encoder_jump_counts_{0};
   std::uint64_t rng_;
+  // The exponentials of the last step length (a platform calls with the same dt every time).
+  double cached_h_s_{-1.0};
+  double cached_alpha_{0.0};
+  double cached_dt_s_{-1.0};
+  double cached_thermal_{0.0};
 };
 
 }  // namespace cdli::plant
