@@ -412,8 +412,6 @@ async function main() {
     // before the kill that this test wants them to see.
 
     // 5. A killed bridge turns the page stale; the reels it left energised time out on their own.
-    const energisedAtKill = Object.entries(reelState).filter(([, v]) => [3, 4].includes(v[v.length - 1].state)).map(([k]) => k).sort();
-    const countersBefore = Object.fromEntries(Object.entries(reelCounters).map(([k, v]) => [k, v[v.length - 1].host_timeouts]));
     const tKill = Date.now();
     process.kill(bridge.pid, 'SIGKILL');
     const stale = await waitFor(() => page.evaluate(() => document.body.classList.contains('stale')), 5000, 25);
@@ -436,23 +434,35 @@ async function main() {
     const noBridge = spawnSync(BIN.ctl, ['status', '--timeout-s', '1'], { encoding: 'utf8', timeout: 10000 });
     check(noBridge.status === 3, 'cdli-ctl status without a bridge exits 3', `${noBridge.status} ${noBridge.stderr.trim()}`);
 
-    // 6. The host-timeout counters: every reel that was energised when the bridge died counts
-    //    one more host timeout in its own heartbeat (the observer's copy from CAN); once a bridge
-    //    runs again the page shows each reel's count, and it is the reel's own.
+    // 6. The host-timeout counters. The oracle is the reel's state machine on CAN: a reel's
+    //    host-timeout count in its heartbeat must equal the number of times its own ReelStatus
+    //    entered TIMEOUT (two frames, both from the observer), the reels left energised by the
+    //    kill (TIMEOUT after it) must be at least one, and a reel idle or latched for 100 ms
+    //    before the kill (it cannot be caught mid-disarm) must not time out; once a bridge runs
+    //    again the page shows each reel's count, and it is the reel's own.
     // Which reels were still energised depends on the machine (the cut platform has stopped and
-    // disarmed; on a loaded box the other platform may have stopped on its own, which the
-    // controller should not do: machine trouble, as before the injection). At least one.
+    // disarmed, or is disarming; on a loaded box the other platform may have stopped on its own,
+    // which the controller should not do: machine trouble, as before the injection).
+    const timeoutsSeen = (k) => (reelState[k] || []).filter((x) => x.state === 5).length;
+    const stateAt = (h, t) => { let st = null; for (const x of h) if (x.t_ms <= t) st = x; return st; };
+    const energisedAtKill = Object.entries(reelState).filter(([, h]) => h.some((x) => x.state === 5 && x.t_ms > tKill))
+      .map(([k]) => k).sort();
+    const idleBeforeKill = Object.entries(reelState).filter(([, h]) => {
+      const a = stateAt(h, tKill - 100);
+      return a && a === stateAt(h, tKill) && ![3, 4].includes(a.state);
+    }).map(([k]) => k).sort();
+    check(idleBeforeKill.every((k) => !energisedAtKill.includes(k)), 'no reel that was idle or latched before the kill times out',
+      `idle/latched ${idleBeforeKill.join(' ')}; timed out ${energisedAtKill.join(' ')}`);
     if (energisedAtKill.length === 0 && ATTEMPT === 1) {
       machineTrouble.push(`no reel energised at the kill: the platform not cut stopped on its own (${reelsNow()})`);
     }
-    check(energisedAtKill.length >= 1, 'reels were energised (PRETENSION/ACTIVE on their own CAN status) when the bridge died',
+    check(energisedAtKill.length >= 1, 'reels were energised when the bridge died (TIMEOUT on their own CAN status after the kill)',
       `${energisedAtKill.join(' ')}; reels ${reelsNow()}`);
-    const rose = await waitFor(() => energisedAtKill.every((k) => {
-      const h = reelCounters[k] || [];
-      return h.length && h[h.length - 1].host_timeouts >= (countersBefore[k] || 0) + 1;
-    }), 3000);
-    check(rose, 'each reel energised at the kill reports one more host timeout in its own heartbeat',
-      energisedAtKill.map((k) => `${k}:${(countersBefore[k] || 0)}->${(reelCounters[k] || []).slice(-1).map((x) => x.host_timeouts)}`).join(' '));
+    const ownCount = (k) => { const h = reelCounters[k] || []; return h.length ? h[h.length - 1].host_timeouts : -1; };
+    const keys16 = [0, 1].flatMap((p) => [0, 1, 2, 3, 4, 5, 6, 7].map((n) => `${p}-${n}`));
+    const rose = await waitFor(() => keys16.every((k) => ownCount(k) === timeoutsSeen(k)), 3000);
+    check(rose, 'each reel\'s host-timeout count in its own heartbeat equals its entries into TIMEOUT on its own status',
+      keys16.map((k) => `${k}:${ownCount(k)}/${timeoutsSeen(k)}${energisedAtKill.includes(k) ? '*' : ''}`).join(' '));
     const bridge2 = start('bridge2', bridgeArgs);
     const liveAgain = await waitFor(async () => !(await page.evaluate(() => document.body.classList.contains('stale'))), 15000, 50);
     must(liveAgain, 'a restarted bridge makes the page live again', bridge2.err || '');
@@ -461,10 +471,10 @@ async function main() {
       const own = Object.fromEntries(Object.entries(reelCounters).map(([k, v]) => [k, v[v.length - 1].host_timeouts]));
       return Object.keys(own).length === 16 && Object.entries(own).every(([k, v]) => c[k] && c[k].hto === v) ? { c, own } : null;
     }, 5000, 100);
-    // Discriminating: a reel not energised at the kill (idle, or latched in FAULT) supervises no
-    // setpoints and counts nothing.
-    check(shownOwn && Object.keys(shownOwn.c).every((k) => shownOwn.c[k].hto === (countersBefore[k] || 0) + (energisedAtKill.includes(k) ? 1 : 0)),
-      'the page shows each reel\'s host-timeout count as the reel reports it: one more on each reel energised at the kill, no change on the others',
+    // Discriminating: the count follows each reel's own TIMEOUT entries, so a reel not
+    // energised at the kill (idle, or latched in FAULT) shows no more than before it.
+    check(shownOwn && keys16.every((k) => shownOwn.c[k].hto === timeoutsSeen(k)) && energisedAtKill.every((k) => shownOwn.c[k].hto >= 1),
+      'the page shows each reel\'s host-timeout count as the reel reports it: its entries into TIMEOUT, one more on each reel that timed out after the kill, no change on the others',
       shownOwn ? Object.entries(shownOwn.c).map(([k, v]) => `${k}:${v.hto}`).join(' ') : JSON.stringify(await reelCountersOnPage()));
     results.host_timeouts_after_kill = shownOwn ? Object.fromEntries(Object.entries(shownOwn.c).map(([k, v]) => [k, v.hto])) : null;
     results.reels_energised_at_kill = energisedAtKill;
