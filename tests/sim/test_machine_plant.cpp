@@ -116,6 +116,10 @@ TEST(MachinePlant, FreeLosslessPlatformConservesEnergy) {
   EXPECT_GT(e0, 0.1);
   EXPECT_LT((hi - lo) / e0, 5e-3) << "E0 " << e0 << " J, range " << lo << " .. " << hi;
   EXPECT_GT(plant.state(0).v_cm.norm() + plant.state(0).w.norm(), 1e-4) << "it does move";
+  // The orientation stays a rotation (the per-step re-orthonormalisation).
+  const mech::Mat3& Q = plant.state(0).Q;
+  EXPECT_LT((Q.transpose() * Q - mech::Mat3::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(Q.determinant(), 1.0, 1e-12);
 }
 
 TEST(MachinePlant, FtSensorReadsTheFootWrenchInItsAxesWithTheStatedNoise) {

@@ -111,7 +111,9 @@ bool ReelPlant::step(double dt_s, double* mean_tension_N) {
   }
   double sum_N = 0.0;
   for (std::uint32_t k = 0U; k < n; ++k) {
-    substep(h_s, cached_alpha_);
+    // From the second substep on, the tension at its start is the one the last one ended with
+    // (same state, same far end): it is not computed twice.
+    substep(h_s, cached_alpha_, k > 0U);
     sum_N += tension_N_;
   }
   if (mean_tension_N != nullptr) {
@@ -126,10 +128,10 @@ bool ReelPlant::step(double dt_s, double* mean_tension_N) {
   return true;
 }
 
-void ReelPlant::substep(double h_s, double current_alpha) {
+void ReelPlant::substep(double h_s, double current_alpha, bool tension_current) {
   current_A_ += (current_cmd_A_ - current_A_) * current_alpha;
 
-  const double t_N = cable_tension(x_m_, v_mps_, far_end_m_, far_end_rate_mps_);
+  const double t_N = tension_current ? tension_N_ : cable_tension(x_m_, v_mps_, far_end_m_, far_end_rate_mps_);
   const double omega_m = v_mps_ * motor_radps_per_mps_;
   // Everything but the Coulomb/static part, as a force on the cable (paid out positive).
   const double applied_N = t_N - force_per_A_ * current_A_ - force_per_Nm_ * p_.viscous_friction_NmsPerRad * omega_m;

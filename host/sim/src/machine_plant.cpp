@@ -24,6 +24,13 @@ plant::ReelPlantParams reel_params(const mech::Machine& m, const PlantOptions& o
     p.adc_noise_rms_N = 0.0;
   }
   p.encoder_counter_bits = 32U;
+  // 20 us reel substeps (5 per platform step) instead of the reel model's 10 us default: the reel
+  // on its stiffest cable of this machine (0.5 m, 300 kN/m on 9.2 kg) is 181 rad/s, so omega h =
+  // 0.004 and the symplectic step's phase error (omega h)^2 / 24 is 6e-7 per radian (2e-5 even at
+  // the 0.05 m length floor); the stick/slip switching is resolved to 20 us, ten per firmware
+  // period; the current loop is integrated exactly. Half the substeps is half the plant's cost
+  // (the SIL's 10x real-time target, docs/sil.md).
+  p.max_substep_s = 2.0e-5;
   // Each reel its own noise stream, reproducible from the run's seed.
   p.noise_seed = (opt.seed * 0x9E3779B97F4A7C15ULL) ^ (0xD1B54A32D192ED03ULL * (i + 1U));
   return p;
@@ -148,9 +155,10 @@ void MachinePlant::step() {
     s.w += h * alpha;
     const Vec3 c_next = c + h * s.v_cm;
     s.Q = mech::rotvec_exp(h * s.w) * s.Q;
-    // Keep Q a rotation despite rounding.
-    const Eigen::JacobiSVD<Mat3> svd(s.Q, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    s.Q = svd.matrixU() * svd.matrixV().transpose();
+    // Keep Q a rotation despite rounding: one Newton-Schulz step toward the nearest rotation
+    // (Q <- Q (3 I - Q^T Q) / 2; the drift per step is ~1e-16, so one step restores it to rounding,
+    // at a tenth of an SVD's cost).
+    s.Q = 0.5 * s.Q * (3.0 * Mat3::Identity() - s.Q.transpose() * s.Q);
     s.p = c_next - s.Q * pm.com_PF;
   }
   t_s_ += h;

@@ -117,7 +117,7 @@ class ReelPlant {
 
  private:
   [[nodiscard]] double cable_tension(double x_m, double v_mps, double d_m, double d_rate_mps) const;
-  void substep(double h_s, double current_alpha);
+  void substep(double h_s, double current_alpha, bool tension_current);
   [[nodiscard]] double gaussian();
   [[nodiscard]] std::uint64_t next_random();
 
