@@ -50,6 +50,7 @@ struct Reduced {
   Tensions lo, hi;                   // scaled bounds
   Tensions n0;                       // the orthonormal null-space basis N of W S^-1, column 0
   Tensions n1;                       // column 1
+  Tensions inv_row_norm;             // 1 / |row i of N|
   Tensions l[kWrenchDim];            // the multipliers of step k (zero on the cables picked up to k)
   double u[kWrenchDim][kWrenchDim];  // u[k][c >= k]: the pivot cable's row after step k
   double inv_piv[kWrenchDim];
@@ -140,6 +141,7 @@ bool reduce(const OtdProblem& p, Reduced& r) {
   v[1] -= r.n0.dot(v[1]) * r.n0;
   v[1] -= r.n0.dot(v[1]) * r.n0;
   r.n1 = v[1] / v[1].norm();
+  r.inv_row_norm = (r.n0.cwiseAbs2() + r.n1.cwiseAbs2()).cwiseSqrt().cwiseInverse();
   const double eq_tol = otd_feasibility_tol(p);
   r.n_eq = 0;
   for (int i = 0; i < kCables; ++i) {
@@ -201,7 +203,7 @@ void half_planes(const Reduced& r, const Tensions& sp, double tol, HalfPlanes& h
       if (up < -tol || dn < -tol) hp.fixed_infeasible = true;
       continue;
     }
-    const double inv_norm = 1.0 / std::sqrt(n2);
+    const double inv_norm = r.inv_row_norm(i);
     hp.ax[hp.n] = r.n0[i];
     hp.ay[hp.n] = r.n1[i];
     hp.inv_norm[hp.n] = inv_norm;
@@ -486,13 +488,15 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
   Vec3 ga[3];              // the active rows
   int na = 0;
   auto row = [&](int id) { return id >= 0 ? Vec3(lp.gx[id], lp.gy[id], lp.gz[id]) : lp.E[-id - 1]; };
+  // Linear independence of g from the active rows, to 1e-9 of their norms (squared: no roots).
   auto independent = [&](const Vec3& g) {
-    const double gn = g.norm();
-    if (na == 0) return gn > 0.0;
-    if (na == 1) return ga[0].cross(g).norm() > 1e-9 * ga[0].norm() * gn;
+    const double gn2 = g.squaredNorm();
+    if (na == 0) return gn2 > 0.0;
+    if (na == 1) return ga[0].cross(g).squaredNorm() > 1e-18 * ga[0].squaredNorm() * gn2;
     if (na == 2) {
       const Vec3 c = ga[0].cross(ga[1]);
-      return std::fabs(c.dot(g)) > 1e-9 * c.norm() * gn;
+      const double cg = c.dot(g);
+      return cg * cg > 1e-18 * c.squaredNorm() * gn2;
     }
     return false;
   };
@@ -524,7 +528,7 @@ Lp3Out lp3_maximize_z(const Lp3& lp, const Vec3& x0, int max_it) {
     } else if (na == 3) {
       d.setZero();
     }
-    if (d.norm() > 1e-12) {
+    if (d.squaredNorm() > 1e-24) {
       // Ratio test: the smallest step n_j / gd_j over the blocking rows, compared as cross
       // products (one division for the winner, none per row); ties keep the lowest index.
       int jmin = -1;

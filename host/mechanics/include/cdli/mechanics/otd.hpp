@@ -5,10 +5,12 @@
 //
 // Method (Gouttefarde et al., T-RO 2015): with G = S^2, sigma = S tau, every solution of
 // W S^-1 sigma = h is sigma = sigma_p + N lambda, sigma_p the minimum-norm solution and N an
-// orthonormal basis of the 2-D null space. The cost is |sigma_p|^2 + |lambda|^2, so the optimum
-// is the point of the polygon {lambda : bounds} closest to the origin. An empty polygon proves
-// that no feasible tau exists. A cable with tau_min == tau_max (flagged as interfering) is an
-// equality: the polygon becomes a segment or a point.
+// orthonormal basis of the 2-D null space (from a pivoted elimination of (W S^-1)^T). The cost is
+// |sigma_p|^2 + |lambda|^2, so the optimum is the point of the polygon {lambda : bounds} closest
+// to the origin, found by a dual active-set method in 2-D (Goldfarb-Idnani: each step solves the
+// active lines plus the most violated one exactly, at most 2 lines active). An empty polygon
+// (an empty subproblem) proves that no feasible tau exists. A cable with tau_min == tau_max
+// (flagged as interfering) is an equality: the polygon becomes a segment or a point.
 //
 // Margin: the largest eps such that some tau in [tau_min + eps, tau_max - eps] solves W tau = h
 // (equality cables excluded), in N, negative when infeasible: a 3-variable LP (lambda, eps)
