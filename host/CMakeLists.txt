@@ -27,6 +27,10 @@ target_link_libraries(cdli-gait-replay PRIVATE cdli_haptics cdli_plot)
 target_compile_definitions(cdli-gait-replay PRIVATE
   CDLI_GAIT_FILE="${CMAKE_SOURCE_DIR}/../shared/data/gait/opensim_subject01_walk_grf.mot")
 cdli_host(cdli-gait-replay)
+# The contact-set latency over DDS (run beside ddsperf by scripts/bench.sh).
+add_executable(cdli-dds-latency tools/cdli_dds_latency.cpp)
+target_link_libraries(cdli-dds-latency PRIVATE cdli_haptics)
+cdli_host(cdli-dds-latency)
 
 add_subdirectory(mechanics)
 

@@ -24,6 +24,23 @@ if [ -x "$dir/host/rt/cdli-rt-probe" ]; then
       | tee -a "$out/rt-floor.txt" || echo "cyclictest failed (no RT privileges?)"
   fi
 fi
+# Contact-set latency over DDS (issue: the live system): the VEM's type, size and QoS through the
+# real publisher, one way (a shared CLOCK_MONOTONIC), and ddsperf's ping/pong (half its round
+# trip) at the same rate and size in the same run, both on the repo's loopback config.
+if [ -x "$dir/host/cdli-dds-latency" ]; then
+  export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$(cd "$(dirname "$0")/.." && pwd)/scripts/cyclonedds-loopback.xml}
+  echo "== DDS contact-set latency (10 s at 200 Hz) and ddsperf ping/pong (376 B, 200 Hz, 10 s)"
+  "$dir/host/cdli-dds-latency" --seconds 10 --rate-hz 200 --domain 202 | tee "$out/dds-latency.txt"
+  if command -v ddsperf >/dev/null 2>&1; then
+    timeout 20 ddsperf -i 203 -D 12 pong waitset >/dev/null 2>&1 &
+    pong=$!
+    timeout 20 ddsperf -i 203 -D 10 -Qminmatch:1 -Qinitwait:5 ping 200Hz size 376 waitset 2>&1 \
+      | grep " size 376 " | tee -a "$out/dds-latency.txt" || echo "ddsperf ping failed"
+    wait "$pong" 2>/dev/null || true
+  else
+    echo "bench: no ddsperf (cyclonedds-tools): the DDS comparison is skipped"
+  fi
+fi
 echo "bench: JSON results in $out/"
 # The reel firmware on Cortex-M4F: instructions per tension-control step and per fast tick
 # (QEMU -icount, deterministic). Skipped, not failed, where the ARM toolchain is missing.
