@@ -117,11 +117,17 @@ void MachinePlant::step() {
     // The platform then takes each cable's mean tension over the step, so that the impulse it
     // receives is the one the cable gave the reel (momentum-consistent coupling: without it the
     // slack-taut transitions of a free platform leak ~0.7 %/s of energy at 10 kHz).
+    // Each cable's attachment point and unit vector toward its anchor, once per step: the reel
+    // needs the distance and its rate, the platform the direction of the pull.
+    std::array<Vec3, kCables> b_G{};
+    std::array<Vec3, kCables> u_G{};
     for (int j = 0; j < kCables; ++j) {
       const auto jj = static_cast<std::size_t>(j);
       const Vec3 b = s.p + s.Q * pm.attach_PF[jj];
       const Vec3 ab = b - pm.anchor[jj];
       const double d = ab.norm();
+      b_G[jj] = b;
+      u_G[jj] = -ab / d;
       const Vec3 vb = s.v_cm + s.w.cross(b - c);
       plant::ReelPlant& reel = reels_[idx(k, j)];
       reel.set_far_end(d, ab.dot(vb) / d);
@@ -134,10 +140,9 @@ void MachinePlant::step() {
     Wrench w = Wrench::Zero();
     for (int j = 0; j < kCables; ++j) {
       const auto jj = static_cast<std::size_t>(j);
-      const Vec3 b = s.p + s.Q * pm.attach_PF[jj];
-      const Vec3 f = mean_tension_N_[idx(k, j)] * (pm.anchor[jj] - b).normalized();
+      const Vec3 f = mean_tension_N_[idx(k, j)] * u_G[jj];
       w.head<3>() += f;
-      w.tail<3>() += (b - c).cross(f);
+      w.tail<3>() += (b_G[jj] - c).cross(f);
     }
     if (opt_.gravity) {
       w(2) -= pm.mass_kg * mech::kGravity_m_s2;
