@@ -683,3 +683,28 @@ TEST(OtdOracle, NearlyParallelHalfPlanesMatchTheOracle) {
   }
   EXPECT_GT(feasible, 50);
 }
+
+// An exactly rank-deficient W whose elimination leaves exact zeros (small-integer entries, two
+// equal wrench rows): the remaining column is zero on every unpicked cable, so the pivot search
+// must report singular rather than fall back on an already picked cable.
+TEST(OtdInput, ExactlyRankDeficientIntegerWrenchMatrixIsSingular) {
+  OtdProblem p;
+  p.W << 1, 0, 0, 0, 0, 0, 1, -1,  //
+      1, 0, 0, 0, 0, 0, 1, -1,     // = row 0
+      0, 0, 1, 0, 0, 0, 1, -1,     //
+      0, 0, 0, 1, 0, 0, 1, -1,     //
+      0, 0, 0, 0, 1, 0, 1, -1,     //
+      0, 0, 0, 0, 0, 1, 1, -1;
+  p.tau_min.setConstant(30.0);
+  p.tau_max.setConstant(2000.0);
+  p.h.setConstant(10.0);
+  const OtdResult r = solve_otd(p);
+  EXPECT_EQ(r.status, OtdStatus::Infeasible);
+  EXPECT_EQ(r.margin_N, -kInf);
+  EXPECT_EQ(r.tau, p.tau_min);
+  // The same matrix with its rows in another order, and with the duplicate scaled.
+  OtdProblem q = p;
+  q.W.row(0).swap(q.W.row(5));
+  q.W.row(1) *= -3.0;
+  EXPECT_EQ(solve_otd(q).status, OtdStatus::Infeasible);
+}

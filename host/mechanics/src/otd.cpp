@@ -97,13 +97,17 @@ bool reduce(const OtdProblem& p, Reduced& r) {
   double piv_max = 0.0;
   double piv_min = kInf;
   for (int k = 0; k < kWrenchDim; ++k) {
-    const int pk = argmax8(col[k].cwiseAbs().cwiseProduct(unpicked));
+    const Tensions cand = col[k].cwiseAbs().cwiseProduct(unpicked);
+    const int pk = argmax8(cand);
+    // All unpicked entries exactly zero: the tie went to any cable, maybe a picked one, whose
+    // own entry says nothing; the masked value is the pivot's magnitude.
+    const double mag = cand(pk);
+    if (!(mag > 0.0)) return false;
     const double pivot = col[k](pk);
     r.piv[k] = pk;
     unpicked(pk) = 0.0;
-    piv_max = std::max(piv_max, std::fabs(pivot));
-    piv_min = std::min(piv_min, std::fabs(pivot));
-    if (!(std::fabs(pivot) > 0.0)) return false;
+    piv_max = std::max(piv_max, mag);
+    piv_min = std::min(piv_min, mag);
     const double inv = 1.0 / pivot;
     r.inv_piv[k] = inv;
     r.l[k] = col[k].cwiseProduct(unpicked) * inv;
