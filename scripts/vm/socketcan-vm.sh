@@ -6,7 +6,9 @@
 # modules. Several binaries (e.g. the release and the ASan build) run one after the other in
 # the same VM, so the boot is paid once.
 #
-#   scripts/vm/socketcan-vm.sh <build-dir>...     runs <build-dir>/tests/can/test_socketcan
+#   scripts/vm/socketcan-vm.sh <build-dir>...     runs <build-dir>/tests/can/test_socketcan, and
+#                                                 <build-dir>/tests/live/test_live_vcan where it
+#                                                 exists (release builds: the live system on vcan)
 #   scripts/vm/socketcan-vm.sh <path/to/test_socketcan>...
 #
 # Environment:
@@ -16,11 +18,22 @@
 #   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 300)
 #   CDLI_VM_TEST_ARGS  extra arguments for every test binary (e.g. --gtest_filter=SocketCan.*)
 #   CDLI_VM_KERNEL     a /boot/vmlinuz-<ver> to use instead of the newest one with CAN modules
+#   CDLI_VM_SMP        guest CPUs (default 1)
+#   CDLI_VM_ICOUNT     qemu -icount option (default shift=0,sleep=on: the guest clock counts
+#                      executed instructions, 1 ns each, so the guest runs as a 1 GIPS machine
+#                      whatever the host's load, only slower than the wall clock; "off": the
+#                      guest clock is the wall clock, on which TCG holds ~130 Hz for the live
+#                      test, see docs/live.md)
+#   CDLI_VM_NO_LIVE    1: leave out the live test (test_live_vcan) even where it is built
+#   CDLI_VM_LIVE_MIN_HZ  the slowest status rate per reel the live test accepts in the VM
+#                      (default 600 under -icount, where ~740 Hz is measured; see docs/live.md,
+#                      "In the SocketCAN VM")
 #
 # Exit status: the first failing binary's; 124 when the VM timed out; 1 when a result marker
 # is missing. In the VM: vcan0 (up, mtu 72), vcan1 (up, mtu 16, classic only), vcan2 (down),
-# the slcan module (the tests make a pty-backed slcan interface) and /dev/pts. Sanitizer
-# builds run with ASAN_OPTIONS/UBSAN_OPTIONS as scripts/run-tests.sh uses them on the host.
+# the slcan module (the tests make a pty-backed slcan interface) and /dev/pts; for the live test
+# vcan3, vcan4, vcan5 (up, mtu 72), /dev/shm (the HIL slots), lo up (Cyclone DDS on loopback).
+# Sanitizer builds run with ASAN_OPTIONS/UBSAN_OPTIONS as scripts/run-tests.sh uses them on the host.
 # Missing qemu-system-x86, linux-image-amd64, busybox-static or can-utils are apt-get
 # installed (sudo when not root). Typical run under TCG: ~5.5 s to boot, then the tests.
 set -euo pipefail
@@ -33,7 +46,7 @@ readonly CAN_MODULES=(can can-raw can-dev vcan slcan)  # insmod order: dependenc
 die() { echo "socketcan-vm: $*" >&2; exit 1; }
 log() { echo "socketcan-vm: $*" >&2; }
 
-usage() { sed -n '3,25p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '3,38p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 
 # ---------------------------------------------------------------- arguments
 [[ $# -ge 1 ]] || usage
@@ -67,6 +80,9 @@ done
 if [[ -d "$1" ]]; then build_dir=$1; else build_dir=$(dirname "${test_bins[0]}"); fi
 work=$(readlink -f "${CDLI_VM_WORKDIR:-$build_dir/vm}")
 timeout_s=${CDLI_VM_TIMEOUT:-300}
+smp=${CDLI_VM_SMP:-1}
+icount=${CDLI_VM_ICOUNT:-shift=0,sleep=on}
+[[ "$icount" != off ]] || icount=""
 
 # ---------------------------------------------------------------- host tools
 as_root() { if [[ $(id -u) -eq 0 ]]; then "$@"; else sudo "$@"; fi; }
@@ -140,6 +156,38 @@ for i in "${!test_bins[@]}"; do
   printf '%s /cdli/%s/test_socketcan\n' "${labels[i]}" "$((i + 1))" >>"$root/cdli/tests"
 done
 
+# The live system on vcan (tests/live/test_live_vcan, release builds only: 10 real-time processes
+# cannot keep time under the sanitizers, least of all under TCG). It starts cdli-sim, cdli-reel
+# and cdli-bridge by the absolute paths it was built with, and they read the source tree's
+# configuration: all are copied to the same paths, debug info stripped (it is most of their size).
+copy_stripped() {
+  copy_with_libs "$1" "$2"
+  strip --strip-debug "$root$2"
+}
+live_build=""
+if [[ "${CDLI_VM_NO_LIVE:-0}" != 1 ]]; then
+  for arg in "$@"; do
+    if [[ -d "$arg" && -x "$arg/tests/live/test_live_vcan" ]]; then live_build=$(readlink -f "$arg"); break; fi
+  done
+fi
+if [[ -n "$live_build" ]]; then
+  src_dir=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$live_build/CMakeCache.txt")
+  [[ -d "$src_dir/host/config" ]] || die "no source tree for $live_build (CMakeCache.txt: '$src_dir')"
+  for exe in boards/linux/cdli-reel host/live/cdli-sim host/bridge/cdli-bridge; do
+    [[ -x "$live_build/$exe" ]] || die "$live_build/$exe is missing: build it (make build)"
+    copy_stripped "$live_build/$exe" "$live_build/$exe"
+  done
+  mkdir -p "$root$src_dir/host" "$root$src_dir/scripts"
+  cp -r "$src_dir/host/config" "$root$src_dir/host/"
+  cp "$src_dir/scripts/cyclonedds-loopback.xml" "$root$src_dir/scripts/"
+  live_label="$(basename "$live_build")-live"
+  copy_stripped "$live_build/tests/live/test_live_vcan" /cdli/live/test_live_vcan
+  printf '%s /cdli/live/test_live_vcan\n' "$live_label" >>"$root/cdli/tests"
+  labels+=("$live_label")
+  printf 'CDLI_LIVE_VCAN_MIN_HZ=%s\nCDLI_LIVE_VCAN_REEL_WDG_MS=2000\nCYCLONEDDS_URI=file://%s/scripts/cyclonedds-loopback.xml\n' \
+    "${CDLI_VM_LIVE_MIN_HZ:-600}" "$src_dir" >"$root/cdli/live_env"
+fi
+
 for m in "${CAN_MODULES[@]}"; do
   # `|| true`: under set -e a failing find would end the script here, without the message below.
   src=$(find_module "$kver" "$m" 2>/dev/null || true)
@@ -206,6 +254,15 @@ setup_vcan vcan0 72 up  # CAN FD
 setup_vcan vcan1 16 up  # classic only: the tests check that FD frames are refused
 setup_vcan vcan2 72     # left down: the tests check the "interface is down" error
 ip link set lo up
+# The live test: the platform's second bus and the other platform's two, the HIL slots' shm.
+setup_vcan vcan3 72 up
+setup_vcan vcan4 72 up
+setup_vcan vcan5 72 up
+mkdir -p /dev/shm
+mount -t tmpfs -o mode=1777 tmpfs /dev/shm || { echo "init: cannot mount /dev/shm"; finish 94; }
+if [ -f /cdli/live_env ]; then
+  while read -r kv; do export "$kv"; done </cdli/live_env
+fi
 
 echo "CDLI-VM-BOOTED uptime=$(cut -d' ' -f1 /proc/uptime)s"
 ip link show | grep -A1 vcan
@@ -237,7 +294,7 @@ log "kernel $kernel, initramfs $initramfs ($(du -h "$initramfs" | cut -f1))"
 run_vm() {
   local rc=0
   timeout -k 10 "$timeout_s" \
-    qemu-system-x86_64 -accel tcg -cpu max -smp 1 -m 1024 -nographic -no-reboot -nic none \
+    qemu-system-x86_64 -accel tcg -cpu max -smp "$smp" ${icount:+-icount "$icount"} -m 1024 -nographic -no-reboot -nic none \
     -kernel "$kernel" -initrd "$initramfs" \
     -append "console=ttyS0 panic=1 loglevel=4 quiet" </dev/null 2>&1 || rc=$?
   echo "QEMU-EXIT rc=$rc"

@@ -31,3 +31,15 @@ add_dependencies(test_live_partition cdli-live-dds-peer)
 cdli_host(test_live_partition)
 # Its own DDS configuration per namespace (the veth pair), not the loopback one.
 gtest_discover_tests(test_live_partition TEST_PREFIX "live." PROPERTIES TIMEOUT 60 RUN_SERIAL TRUE)
+
+# Issue 8 section 6: the live processes on SocketCAN (vcan). Skipped on a kernel without AF_CAN;
+# scripts/vm/socketcan-vm.sh runs it in its VM (it copies the three executables at these paths).
+add_executable(test_live_vcan test_live_vcan.cpp)
+target_link_libraries(test_live_vcan PRIVATE cdli_live cdli_dds cdli_rt GTest::gtest_main)
+target_compile_definitions(test_live_vcan PRIVATE CDLI_SIM_BIN="$<TARGET_FILE:cdli-sim>"
+  CDLI_REEL_BIN="$<TARGET_FILE:cdli-reel>" CDLI_BRIDGE_BIN="$<TARGET_FILE:cdli-bridge>"
+  CDLI_DDS_CONFIG="file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
+add_dependencies(test_live_vcan cdli-sim cdli-reel cdli-bridge)
+cdli_host(test_live_vcan)
+gtest_discover_tests(test_live_vcan TEST_PREFIX "live." PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE
+  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
