@@ -179,7 +179,13 @@ int main(int argc, char** argv) {
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 4);
   const dds_entity_t topic =
       dds_create_topic(pp, &cdli_haptics_msg_ContactSet_desc, cdli::haptics::kContactTopic[0], q, nullptr);
-  const dds_entity_t reader = topic > 0 ? dds_create_reader(pp, topic, q, nullptr) : topic;
+  // The publisher's partition (ContactDds: "cdli/<machine>", the default machine here).
+  const char* parts[] = {"cdli/default"};
+  dds_qos_t* sq = dds_create_qos();
+  dds_qset_partition(sq, 1, parts);
+  const dds_entity_t sub = dds_create_subscriber(pp, sq, nullptr);
+  dds_delete_qos(sq);
+  const dds_entity_t reader = topic > 0 && sub > 0 ? dds_create_reader(sub, topic, q, nullptr) : -1;
   dds_delete_qos(q);
   const dds_entity_t rc = reader > 0 ? dds_create_readcondition(reader, DDS_ANY_STATE) : reader;
   const dds_entity_t ws = rc > 0 ? dds_create_waitset(pp) : rc;

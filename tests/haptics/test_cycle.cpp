@@ -283,6 +283,42 @@ TEST(ContactDds, SampleSizeAndLoopbackRoundTripWithRejections) {
   EXPECT_EQ(left.last_good().seq, 2U);
 }
 
+// Two CDLIs on one network and one domain: GIVEN a VEM publishing for machine "a" WHEN machine
+// "b"'s host subscribes THEN it matches nothing and receives none of "a"'s sets, while "a"'s own
+// host does (the partition "cdli/<machine>", as the other topics use).
+TEST(ContactDds, AnotherMachinesPartitionSeesNoContacts) {
+  ContactDds pub, sub_a, sub_b;
+  std::string err;
+  ASSERT_TRUE(pub.open(DDS_DOMAIN_DEFAULT, true, false, err, "a")) << err;
+  ASSERT_TRUE(sub_b.open(DDS_DOMAIN_DEFAULT, false, true, err, "b")) << err;
+  ASSERT_TRUE(sub_a.open(DDS_DOMAIN_DEFAULT, false, true, err, "a")) << err;
+  EXPECT_EQ(pub.partition(), "cdli/a");
+  ASSERT_TRUE(pub.wait_matched(0, 5000));
+  cdli_haptics_msg_Material mat{1, 0, 1e5F, 300.0F, 0.0F, 0.6F, 0.5F, 0.3F};
+  cdli_haptics_msg_MaterialTable table{1, {1, 1, &mat, false}};
+  ASSERT_TRUE(pub.write(table));
+  ContactInbox la(0), ra(1), lb(0), rb(1);
+  ContactSet s = sole_set(rigid_floor(), 0.001);
+  s.foot = 0;
+  WireStorage ws;
+  cdli_haptics_msg_ContactSet w;
+  for (int i = 0; i < 300 && la.accepted() == 0; ++i) {
+    s.seq = static_cast<std::uint32_t>(i + 1);
+    to_wire(s, ws, w);
+    ASSERT_TRUE(pub.write(w));
+    (void)sub_a.poll(la, ra);
+    (void)sub_b.poll(lb, rb);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  for (int i = 0; i < 10; ++i) {
+    (void)sub_b.poll(lb, rb);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GT(la.accepted(), 0U);
+  EXPECT_EQ(lb.accepted() + lb.rejected(), 0U);
+  EXPECT_EQ(sub_b.materials().count, 0);
+}
+
 TEST(ContactSet, ValidationRejectsAndCounts) {
   MaterialTable mt;
   ASSERT_TRUE(mt.put(rigid_floor()));

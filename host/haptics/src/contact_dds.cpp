@@ -58,10 +58,23 @@ ContactDds::~ContactDds() {
   if (participant_ > 0) (void)dds_delete(participant_);
 }
 
-bool ContactDds::open(dds_domainid_t domain, bool publisher, bool subscriber, std::string& error) {
+bool ContactDds::open(dds_domainid_t domain, bool publisher, bool subscriber, std::string& error,
+                      const std::string& machine) {
   participant_ = dds_create_participant(domain, nullptr, nullptr);
   if (participant_ < 0) {
     error = std::string("dds_create_participant: ") + dds_strretcode(participant_);
+    return false;
+  }
+  partition_ = "cdli/" + machine;
+  const char* parts[] = {partition_.c_str()};
+  dds_qos_t* pq = dds_create_qos();
+  dds_qset_partition(pq, 1, parts);
+  publisher_ = dds_create_publisher(participant_, pq, nullptr);
+  subscriber_ = dds_create_subscriber(participant_, pq, nullptr);
+  dds_delete_qos(pq);
+  if (publisher_ < 0 || subscriber_ < 0) {
+    error =
+        std::string("dds_create_publisher/subscriber: ") + dds_strretcode(publisher_ < 0 ? publisher_ : subscriber_);
     return false;
   }
   dds_qos_t* cq = dds_create_qos();
@@ -75,14 +88,14 @@ bool ContactDds::open(dds_domainid_t domain, bool publisher, bool subscriber, st
   for (int f = 0; f < 2 && ok; ++f) {
     topic_[f] = dds_create_topic(participant_, &cdli_haptics_msg_ContactSet_desc, kContactTopic[f], cq, nullptr);
     ok = topic_[f] > 0;
-    if (ok && publisher) ok = (writer_[f] = dds_create_writer(participant_, topic_[f], cq, nullptr)) > 0;
-    if (ok && subscriber) ok = (reader_[f] = dds_create_reader(participant_, topic_[f], cq, nullptr)) > 0;
+    if (ok && publisher) ok = (writer_[f] = dds_create_writer(publisher_, topic_[f], cq, nullptr)) > 0;
+    if (ok && subscriber) ok = (reader_[f] = dds_create_reader(subscriber_, topic_[f], cq, nullptr)) > 0;
   }
   if (ok)
     ok = (mtopic_ = dds_create_topic(participant_, &cdli_haptics_msg_MaterialTable_desc, kMaterialTopic, mq, nullptr)) >
          0;
-  if (ok && publisher) ok = (mwriter_ = dds_create_writer(participant_, mtopic_, mq, nullptr)) > 0;
-  if (ok && subscriber) ok = (mreader_ = dds_create_reader(participant_, mtopic_, mq, nullptr)) > 0;
+  if (ok && publisher) ok = (mwriter_ = dds_create_writer(publisher_, mtopic_, mq, nullptr)) > 0;
+  if (ok && subscriber) ok = (mreader_ = dds_create_reader(subscriber_, mtopic_, mq, nullptr)) > 0;
   dds_delete_qos(cq);
   dds_delete_qos(mq);
   if (!ok) error = "dds: cannot create the contact topics, readers or writers";

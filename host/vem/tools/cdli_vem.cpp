@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   }
 
   cdli::haptics::ContactDds contacts;
-  if (!contacts.open(nopt.domain, true, false, error)) {
+  if (!contacts.open(nopt.domain, true, false, error, nopt.machine)) {
     std::fprintf(stderr, "cdli-vem: contact topics: %s\n", error.c_str());
     return 1;
   }

@@ -37,8 +37,12 @@ class ContactDds {
   ContactDds(const ContactDds&) = delete;
   ContactDds& operator=(const ContactDds&) = delete;
   ~ContactDds();
-  // Opens a participant on `domain` with both feet's topics; error is set on failure.
-  bool open(dds_domainid_t domain, bool publisher, bool subscriber, std::string& error);
+  // Opens a participant on `domain` with both feet's topics, in the machine's partition
+  // "cdli/<machine>" (as dds::Node: two CDLIs on one network and domain do not see each other's
+  // contacts); error is set on failure.
+  bool open(dds_domainid_t domain, bool publisher, bool subscriber, std::string& error,
+            const std::string& machine = "default");
+  [[nodiscard]] const std::string& partition() const { return partition_; }
   // Publisher side.
   bool write(const cdli_haptics_msg_ContactSet& s);
   bool write(const cdli_haptics_msg_MaterialTable& t);
@@ -51,6 +55,9 @@ class ContactDds {
 
  private:
   dds_entity_t participant_{0};
+  dds_entity_t publisher_{0};
+  dds_entity_t subscriber_{0};
+  std::string partition_;
   dds_entity_t topic_[2]{0, 0};
   dds_entity_t mtopic_{0};
   dds_entity_t writer_[2]{0, 0};
