@@ -229,8 +229,9 @@ int main(int argc, char** argv) {
   void* buf[8] = {};
   dds_sample_info_t info[8];
   int status = -1;
-  while (mono_ns() < deadline) {
-    (void)dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(100));
+  // Takes everything queued; returns the number of valid samples.
+  auto drain = [&]() {
+    int got_now = 0;
     for (;;) {
       const dds_return_t n = dds_take(reader, buf, info, 8, 8);
       if (n <= 0) break;
@@ -242,25 +243,23 @@ int main(int argc, char** argv) {
         if (s->seq <= last_seq) ++out_of_order;
         last_seq = std::max(last_seq, s->seq);
         if (bytes == 0U) bytes = cdli::haptics::serialized_size(*s);
+        ++got_now;
       }
       (void)dds_return_loan(reader, buf, n);
     }
+    return got_now;
+  };
+  while (mono_ns() < deadline) {
+    (void)dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(100));
+    (void)drain();
     int st = 0;
     if (status < 0 && waitpid(pid, &st, WNOHANG) == pid) {
       status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-      // Take what is still queued, then stop.
+      // What is still on its way, then stop.
       const std::int64_t grace = mono_ns() + 200'000'000LL;
       while (mono_ns() < grace) {
-        const dds_return_t n = dds_take(reader, buf, info, 8, 8);
-        if (n <= 0) break;
-        const std::int64_t now = mono_ns();
-        for (int i = 0; i < n; ++i) {
-          if (!info[i].valid_data) continue;
-          const auto* s = static_cast<const cdli_haptics_msg_ContactSet*>(buf[i]);
-          lat_us.push_back(static_cast<double>(now - s->stamp_ns) * 1e-3);
-          last_seq = std::max(last_seq, s->seq);
-        }
-        (void)dds_return_loan(reader, buf, n);
+        if (dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(50)) <= 0) break;
+        (void)drain();
       }
       break;
     }
