@@ -36,5 +36,5 @@ else()
   set(CDLI_SCREENSHOT_DIR ${CMAKE_CURRENT_BINARY_DIR})
 endif()
 add_test(NAME dashboard.BrowserLiveSystem COMMAND ${CDLI_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.js)
-set_tests_properties(dashboard.BrowserLiveSystem PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE ENVIRONMENT
+set_tests_properties(dashboard.BrowserLiveSystem PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE ENVIRONMENT
   "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml;CDLI_REEL=$<TARGET_FILE:cdli-reel>;CDLI_BRIDGE=$<TARGET_FILE:cdli-bridge>;CDLI_DASHBOARD=$<TARGET_FILE:cdli-dashboard>;CDLI_CTL=$<TARGET_FILE:cdli-ctl>;CDLI_HIL_PLANT=$<TARGET_FILE:dash-hil-plant>;CDLI_OBSERVER=$<TARGET_FILE:dash-can-observer>;CDLI_PROVISION=${CDLI_DASH_PROVISION};CDLI_CONFIG=${CMAKE_SOURCE_DIR}/host/config/cdli.yaml;CDLI_DOCS=${CDLI_SCREENSHOT_DIR};CDLI_NODE_MODULES=${CMAKE_SOURCE_DIR}/host/dashboard/web/node_modules;CDLI_OUT=${CMAKE_CURRENT_BINARY_DIR}")

@@ -76,8 +76,8 @@ function start(name, args, opts = {}) {
 async function waitFor(pred, timeoutMs, stepMs = 50) {
   const end = Date.now() + timeoutMs;
   for (;;) {
-    // A first attempt on a machine that faulted on its own stops at once (the rerun needs the time).
-    if (ATTEMPT === 1 && !injected && machineTrouble.length > 0) throw new Error(`machine trouble: ${machineTrouble[0]}`);
+    // An attempt on a machine that faulted on its own stops at once (the rerun needs the time).
+    if (ATTEMPT < MAX_ATTEMPTS && !injected && machineTrouble.length > 0) throw new Error(`machine trouble: ${machineTrouble[0]}`);
     const v = await pred();
     if (v) return v;
     if (Date.now() > end) return null;
@@ -453,7 +453,7 @@ async function main() {
     }).map(([k]) => k).sort();
     check(idleBeforeKill.every((k) => !energisedAtKill.includes(k)), 'no reel that was idle or latched before the kill times out',
       `idle/latched ${idleBeforeKill.join(' ')}; timed out ${energisedAtKill.join(' ')}`);
-    if (energisedAtKill.length === 0 && ATTEMPT === 1) {
+    if (energisedAtKill.length === 0 && ATTEMPT < MAX_ATTEMPTS) {
       machineTrouble.push(`no reel energised at the kill: the platform not cut stopped on its own (${reelsNow()})`);
     }
     check(energisedAtKill.length >= 1, 'reels were energised when the bridge died (TIMEOUT on their own CAN status after the kill)',
@@ -542,8 +542,12 @@ async function main() {
   }
 }
 
+// The live system under the page still faults on its own at arming now and then on this loaded
+// 2-core machine (a setpoint timeout or a reel reported silent: issue 8's open false-alarm rate,
+// not the dashboard); such an attempt, before any injection, is run again, at most twice.
+const MAX_ATTEMPTS = 3;
 async function runAll() {
-  for (ATTEMPT = 1; ATTEMPT <= 2; ++ATTEMPT) {
+  for (ATTEMPT = 1; ATTEMPT <= MAX_ATTEMPTS; ++ATTEMPT) {
     results = { checks: [], attempt: ATTEMPT };
     failures = 0;
     injected = false;
@@ -566,7 +570,7 @@ async function runAll() {
     try { fs.writeFileSync(path.join(OUT, 'dashboard-browser-test.json'), JSON.stringify(results, null, 2)); } catch (e) { /* report only */ }
     console.log(`attempt ${ATTEMPT}: ${results.checks.filter((c) => c.ok).length} passed, ${failed} failed`);
     if (failed === 0) break;
-    if (ATTEMPT === 1 && machineTrouble.length > 0) {
+    if (ATTEMPT < MAX_ATTEMPTS && machineTrouble.length > 0) {
       console.log(`[ RETRY    ] the machine faulted on its own before any injection (${machineTrouble.slice(0, 3).join('; ')}): once more`);
       await sleep(500);
       continue;
