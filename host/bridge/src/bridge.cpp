@@ -98,7 +98,7 @@ std::string Bridge::open(const BridgeOptions& opt) {
     if (!e.empty()) return e;
     contacts_dds_ = std::make_unique<haptics::ContactDds>();
     std::string ce;
-    if (!contacts_dds_->open(opt.domain, false, true, ce)) return "contact sets: " + ce;
+    if (!contacts_dds_->open(opt.domain, false, true, ce, opt.machine)) return "contact sets: " + ce;
     for (std::size_t t = 0; t < dds::kTopics; ++t) {
       const auto topic = static_cast<dds::Topic>(t);
       const bool sub = topic == dds::Topic::kCommand;

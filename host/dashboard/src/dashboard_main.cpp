@@ -300,7 +300,7 @@ int main(int argc, char** argv) {
   // The VEM's liveliness: its contact sets (outside the machine partition, like the bridge).
   haptics::ContactDds contacts;
   std::string ce;
-  const bool have_contacts = contacts.open(opt.domain, false, true, ce);
+  const bool have_contacts = contacts.open(opt.domain, false, true, ce, opt.machine);
   if (!have_contacts) std::fprintf(stderr, "cdli-dashboard: VEM contact sets not watched: %s\n", ce.c_str());
 
   CanEStop can_estop;
