@@ -15,7 +15,7 @@
 #   CDLI_VM_TEST_BIN   one test binary (overrides the arguments' lookup; then one argument)
 #   CDLI_VM_WORKDIR    where the initramfs and console.log go (default <first build-dir>/vm, or
 #                      <first binary's dir>/vm when given a binary)
-#   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 300)
+#   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 600; a run takes ~4 min)
 #   CDLI_VM_TEST_ARGS  extra arguments for every test binary (e.g. --gtest_filter=SocketCan.*)
 #   CDLI_VM_KERNEL     a /boot/vmlinuz-<ver> to use instead of the newest one with CAN modules
 #   CDLI_VM_SMP        guest CPUs (default 1)
@@ -79,7 +79,7 @@ for i in "${!test_bins[@]}"; do
 done
 if [[ -d "$1" ]]; then build_dir=$1; else build_dir=$(dirname "${test_bins[0]}"); fi
 work=$(readlink -f "${CDLI_VM_WORKDIR:-$build_dir/vm}")
-timeout_s=${CDLI_VM_TIMEOUT:-300}
+timeout_s=${CDLI_VM_TIMEOUT:-600}
 smp=${CDLI_VM_SMP:-1}
 icount=${CDLI_VM_ICOUNT:-shift=0,sleep=on}
 [[ "$icount" != off ]] || icount=""
