@@ -15,7 +15,7 @@
 #   CDLI_VM_TEST_BIN   one test binary (overrides the arguments' lookup; then one argument)
 #   CDLI_VM_WORKDIR    where the initramfs and console.log go (default <first build-dir>/vm, or
 #                      <first binary's dir>/vm when given a binary)
-#   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 600; a run takes ~4 min)
+#   CDLI_VM_TIMEOUT    seconds before the VM is killed (default 600; a run with the live test takes ~2 min)
 #   CDLI_VM_TEST_ARGS  extra arguments for every test binary (e.g. --gtest_filter=SocketCan.*)
 #   CDLI_VM_KERNEL     a /boot/vmlinuz-<ver> to use instead of the newest one with CAN modules
 #   CDLI_VM_SMP        guest CPUs (default 1)
@@ -26,7 +26,7 @@
 #                      test, see docs/live.md)
 #   CDLI_VM_NO_LIVE    1: leave out the live test (test_live_vcan) even where it is built
 #   CDLI_VM_LIVE_MIN_HZ  the slowest status rate per reel the live test accepts in the VM
-#                      (default 600 under -icount, where ~740 Hz is measured; see docs/live.md,
+#                      (default 600 under -icount, where 736-971 Hz were measured; docs/live.md,
 #                      "In the SocketCAN VM")
 #
 # Exit status: the first failing binary's; 124 when the VM timed out; 1 when a result marker
@@ -35,7 +35,7 @@
 # vcan3, vcan4, vcan5 (up, mtu 72), /dev/shm (the HIL slots), lo up (Cyclone DDS on loopback).
 # Sanitizer builds run with ASAN_OPTIONS/UBSAN_OPTIONS as scripts/run-tests.sh uses them on the host.
 # Missing qemu-system-x86, linux-image-amd64, busybox-static or can-utils are apt-get
-# installed (sudo when not root). Typical run under TCG: ~5.5 s to boot, then the tests.
+# installed (sudo when not root). Typical run under TCG -icount: ~13 s to boot, then the tests.
 set -euo pipefail
 
 readonly MARKER_BOOTED="CDLI-VM-BOOTED"
