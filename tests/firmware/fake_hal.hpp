@@ -162,4 +162,23 @@ class FakeCan final : public can::CanPort {
   can::PortCounters counters_{};
 };
 
+// The whole fake board, every fake with its facts and the Hal over them, for the cases that need
+// no plant (a rig derives from it; the members keep their names).
+struct FakeBoard {
+  explicit FakeBoard(const fw::hal::BoardFacts& f) : facts(f) {}
+  FakeBoard(const FakeBoard&) = delete;
+  FakeBoard& operator=(const FakeBoard&) = delete;
+  FakeClock clock;
+  FakeCan can;
+  FakeAdc adc;
+  FakeEncoder enc;
+  FakeMotor motor;
+  FakeWatchdog wd;
+  FakeStorage storage;
+  FakeReset reset;
+  FakeEStop estop;
+  fw::hal::BoardFacts facts;
+  fw::hal::Hal hal{clock, can, adc, enc, motor, wd, storage, reset, estop, facts};
+};
+
 }  // namespace cdli::fwtest

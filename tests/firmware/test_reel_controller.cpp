@@ -18,25 +18,15 @@ constexpr std::uint16_t kCliEpoch = 0x0C0CU;
 constexpr std::uint16_t kReelEpoch = 0x7E7EU;
 constexpr std::uint8_t kNode = 3U;
 
-struct Rig {
-  FakeClock clock;
-  FakeCan can;
-  FakeAdc adc;
-  FakeEncoder enc;
-  FakeMotor motor;
-  FakeWatchdog wd;
-  FakeStorage storage;
-  FakeReset reset;
-  FakeEStop estop;
-  hal::BoardFacts facts{"fake-1k", 1000U, 0.05F, 3U, 2500U, false, 12U, 1.0F};
-  hal::Hal hal{clock, can, adc, enc, motor, wd, storage, reset, estop, facts};
+struct Rig : FakeBoard {
   ReelController reel{hal, ReelIdentity{kNode, 0U, kReelEpoch}};
   std::uint8_t bridge_seq{0U};
   std::uint8_t cli_seq{0U};
   std::uint8_t cli_hb_seq{0U};
 
   // `configured`: the storage holds a valid default parameter block (as after a first save).
-  explicit Rig(bool configured = true) {
+  explicit Rig(bool configured = true)
+      : FakeBoard(hal::BoardFacts{"fake-1k", 1000U, 0.05F, 3U, 2500U, false, 12U, 1.0F}) {
     clock.t_us = 1000000U;
     adc.counts = 41U;  // ~30 N at rest
     if (configured) {

@@ -7,18 +7,8 @@ using namespace cdli::fw;
 using namespace cdli::fwtest;
 
 namespace {
-struct Rig {
-  FakeClock clock;
-  FakeCan can;
-  FakeAdc adc;
-  FakeEncoder enc;
-  FakeMotor motor;
-  FakeWatchdog wd;
-  FakeStorage storage;
-  FakeReset reset;
-  FakeEStop estop;
-  hal::BoardFacts facts{"fake", 200U, 0.05F, 3U, 600U, false, 12U, 1.0F};
-  hal::Hal hal{clock, can, adc, enc, motor, wd, storage, reset, estop, facts};
+struct Rig : FakeBoard {
+  Rig() : FakeBoard(hal::BoardFacts{"fake", 200U, 0.05F, 3U, 600U, false, 12U, 1.0F}) {}
   SensorSample zero{true, 20U, 10.0F};
 };
 }  // namespace

@@ -18,24 +18,14 @@ constexpr std::uint16_t kBridgeEpoch = 0x2B2BU;
 constexpr std::uint16_t kReelEpoch = 0x5E5EU;
 constexpr std::uint8_t kNode = 2U;
 
-struct CounterRig {
-  FakeClock clock;
-  FakeCan can;
-  FakeAdc adc;
-  FakeEncoder enc;
-  FakeMotor motor;
-  FakeWatchdog wd;
-  FakeStorage storage;
-  FakeReset reset;
-  FakeEStop estop;
-  hal::BoardFacts facts{"fake-1k", 1000U, 0.05F, 3U, 2500U, false, 12U, 1.0F};
-  hal::Hal hal{clock, can, adc, enc, motor, wd, storage, reset, estop, facts};
+struct CounterRig : FakeBoard {
   ReelController reel{hal, ReelIdentity{kNode, 0U, kReelEpoch}};
   std::uint8_t sp_seq{0U};
   std::uint8_t cmd_seq{0U};
   std::uint8_t hb_seq{0U};
 
-  explicit CounterRig(hal::ResetCause why = hal::ResetCause::kPowerOn) {
+  explicit CounterRig(hal::ResetCause why = hal::ResetCause::kPowerOn)
+      : FakeBoard(hal::BoardFacts{"fake-1k", 1000U, 0.05F, 3U, 2500U, false, 12U, 1.0F}) {
     reset.why = why;
     clock.t_us = 1000000U;
     adc.counts = 41U;
