@@ -142,13 +142,7 @@ json view_json(const View& v) {
   for (std::size_t p = 0; p < 2; ++p) {
     const cdli_msg_PlatformState& s = v.ps[p];
     const cdli_msg_ReelStates& rh = v.rh[p];
-    json buses = json::array();
-    for (std::size_t b = 0; b < 2; ++b) {
-      buses.push_back({{"frames", rh.bus_rx_frames[b]},
-                       {"errors", rh.bus_rx_errors[b]},
-                       {"no_epoch", rh.bus_rx_no_epoch[b]},
-                       {"foreign", rh.bus_rx_foreign[b]}});
-    }
+    const json buses = dashboard::bus_counts_json(rh);
     json o{{"platform", p},
            {"reel_summary", dashboard::reel_state_summary(v.reels[p].data(), v.nreels[p])},
            {"reels_alive", reels_alive(v, p)},

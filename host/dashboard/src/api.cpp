@@ -269,6 +269,17 @@ const char* reset_cause_name(std::uint8_t cause) {
   return cause < kNames.size() ? kNames[cause] : "unknown";
 }
 
+nlohmann::json bus_counts_json(const cdli_msg_ReelStates& rh) {
+  nlohmann::json buses = nlohmann::json::array();
+  for (std::size_t b = 0; b < 2; ++b) {
+    buses.push_back({{"frames", rh.bus_rx_frames[b]},
+                     {"errors", rh.bus_rx_errors[b]},
+                     {"no_epoch", rh.bus_rx_no_epoch[b]},
+                     {"foreign", rh.bus_rx_foreign[b]}});
+  }
+  return buses;
+}
+
 std::string reel_state_summary(const cdli_msg_ReelEntry* reels, std::size_t n) {
   if (n == 0U || reels == nullptr) return "no reels";
   std::array<std::size_t, 9> count{};  // 8 states + UNKNOWN
@@ -332,14 +343,7 @@ std::string state_json(const Snapshot& s, std::int64_t now_ns, bool can_estop) {
     o["reels_age_ms"] = age_ms(s.reels_rx_ns[p], now_ns);
     o["tau_min_N"] = num(rh.tau_min_N);
     o["tau_max_N"] = num(rh.tau_max_N);
-    json buses = json::array();
-    for (std::size_t b = 0; b < 2; ++b) {
-      buses.push_back({{"frames", rh.bus_rx_frames[b]},
-                       {"errors", rh.bus_rx_errors[b]},
-                       {"no_epoch", rh.bus_rx_no_epoch[b]},
-                       {"foreign", rh.bus_rx_foreign[b]}});
-    }
-    o["buses"] = buses;
+    o["buses"] = bus_counts_json(rh);
     const std::size_t n_reels = s.reel_count[p] < 8U ? s.reel_count[p] : 8U;
     o["reel_summary"] = reel_state_summary(s.reels[p].data(), n_reels);
     json reels = json::array();

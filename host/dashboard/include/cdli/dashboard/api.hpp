@@ -10,6 +10,8 @@
 #include <string>
 #include <string_view>
 
+#include <nlohmann/json.hpp>
+
 #include "Machine.h"
 #include "cdli/dds/authority.hpp"
 #include "cdli/dds/node.hpp"
@@ -125,6 +127,9 @@ void add_event(Snapshot& s, const cdli_msg_SafetyEvent& e, std::int64_t now_unix
 // The reels' states counted, in protocol order: "8 ACTIVE", "6 ACTIVE, 1 TIMEOUT, 1 FAULT";
 // "no reels" when n is 0.
 [[nodiscard]] std::string reel_state_summary(const cdli_msg_ReelEntry* reels, std::size_t n);
+// A platform's two buses as the bridge counts their received frames: frames, errors,
+// before-heartbeat and for-others (the page's and cdli-ctl's "buses").
+[[nodiscard]] nlohmann::json bus_counts_json(const cdli_msg_ReelStates& rh);
 // A reel's status is live when at most this many bridge cycles old; its heartbeat (10 Hz, the
 // watchdog counters) when at most this many.
 inline constexpr std::uint32_t kReelLiveCycles = 10U;
