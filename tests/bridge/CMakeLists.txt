@@ -9,6 +9,25 @@ target_link_libraries(test_bridge_reel_entry PRIVATE cdli_bridge GTest::gtest_ma
 cdli_host(test_bridge_reel_entry)
 gtest_discover_tests(test_bridge_reel_entry TEST_PREFIX "bridge." PROPERTIES TIMEOUT 60)
 
+# The DDS thread's waitset and the contact path through the bridge (in-memory buses, DDS on the
+# loopback config), also under the sanitizers.
+add_executable(test_bridge_dds test_bridge_dds.cpp)
+target_link_libraries(test_bridge_dds PRIVATE cdli_bridge GTest::gtest_main)
+cdli_host(test_bridge_dds)
+gtest_discover_tests(test_bridge_dds TEST_PREFIX "bridge." PROPERTIES TIMEOUT 90
+  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
+
+# The start-up self-test's latched-reel check: a ReelLink on an in-memory bus, and the whole
+# bridge against 16 firmware cores on UDP buses in one process (also under the sanitizers).
+if(TARGET cdli_plant)
+  add_executable(test_bridge_selftest test_bridge_selftest.cpp)
+  target_link_libraries(test_bridge_selftest PRIVATE cdli_bridge cdli_fw_core cdli_plant GTest::gtest_main)
+  target_include_directories(test_bridge_selftest PRIVATE ${CMAKE_SOURCE_DIR}/tests/control
+    ${CMAKE_SOURCE_DIR}/tests/firmware ${CMAKE_SOURCE_DIR}/boards/linux)
+  cdli_host(test_bridge_selftest)
+  gtest_discover_tests(test_bridge_selftest TEST_PREFIX "bridge." PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+endif()
+
 if(CDLI_SANITIZE)
   return()
 endif()

@@ -19,6 +19,7 @@ constexpr std::int64_t kPeriodNs = 1000000;
 constexpr std::uint32_t kPlatformStateEvery = 10U;  // 100 Hz to the VEM and the dashboard
 constexpr std::uint32_t kReelStatesEvery = 25U;     // 40 Hz to the dashboard
 constexpr std::uint32_t kStatsEvery = 100U;         // 10 Hz
+constexpr std::uint32_t kClearCycles = 40U;         // the operator's clear-faults window
 
 std::int64_t realtime_ns() {
   timespec ts{};
@@ -26,13 +27,14 @@ std::int64_t realtime_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
-void fill_platform(int k, const control::MachineController& ctl, std::int64_t now_ns, cdli_msg_PlatformState& s) {
+void fill_platform(int k, const control::MachineController& ctl, control::HostState state, std::int64_t now_ns,
+                   cdli_msg_PlatformState& s) {
   const control::PlatformOutputs& o = ctl.platform(k).output();
   const control::PlatformReport& rep = ctl.output().platform[static_cast<std::size_t>(k)];
   s = cdli_msg_PlatformState{};
   s.platform = static_cast<std::uint8_t>(k);
   s.stamp_ns = now_ns;
-  s.host_state = static_cast<std::uint8_t>(ctl.state());
+  s.host_state = static_cast<std::uint8_t>(state);
   s.stop_phase = static_cast<std::uint8_t>(rep.stop);
   s.p_m = {o.pose.p.x(), o.pose.p.y(), o.pose.p.z()};
   const Eigen::Quaterniond q(o.pose.Q);
@@ -58,7 +60,83 @@ void fill_platform(int k, const control::MachineController& ctl, std::int64_t no
   }
 }
 
+constexpr std::size_t kMaxParticipants = 64;
+
+// ContactDds keeps its entities to itself: its two contact readers are found as the readers of
+// the contact topics in the one participant its open() added to the domain.
+std::string find_contact_readers(dds_domainid_t domain, const std::array<dds_entity_t, kMaxParticipants>& before,
+                                 dds_return_t n_before, std::array<dds_entity_t, 2>& out) {
+  std::array<dds_entity_t, kMaxParticipants> after{};
+  const dds_return_t na = dds_lookup_participant(domain, after.data(), after.size());
+  if (na < 0) return std::string("dds_lookup_participant: ") + dds_strretcode(na);
+  const auto nb = static_cast<std::size_t>(std::min<dds_return_t>(n_before, static_cast<dds_return_t>(before.size())));
+  const auto nn = static_cast<std::size_t>(std::min<dds_return_t>(na, static_cast<dds_return_t>(after.size())));
+  dds_entity_t pp = 0;
+  int added = 0;
+  for (std::size_t i = 0; i < nn; ++i) {
+    bool old = false;
+    for (std::size_t j = 0; j < nb; ++j) old = old || before[j] == after[i];
+    if (!old) {
+      pp = after[i];
+      ++added;
+    }
+  }
+  if (added != 1) {
+    return "cannot tell the contact subscriber's participant (" + std::to_string(added) +
+           " participants appeared while it opened)";
+  }
+  for (std::size_t f = 0; f < 2; ++f) {
+    const int n = find_readers(pp, haptics::kContactTopic[f], &out[f], 1);
+    if (n != 1) {
+      return std::string("no single reader of ") + haptics::kContactTopic[f] + " to wait on (" +
+             (n < 0 ? dds_strretcode(n) : std::to_string(n).c_str()) + ")";
+    }
+  }
+  return {};
+}
+
+const char* const kLatchedReason =
+    "self-test: reels latched in TIMEOUT/FAULT/ESTOP (clear faults to release them; latched_text() names them)";
+
 }  // namespace
+
+LatchedReels latched_reels(const std::array<const control::ReelLink*, 4>& links, std::uint32_t max_age_cycles) {
+  LatchedReels l = 0U;
+  for (std::size_t p = 0; p < 2; ++p) {
+    for (std::size_t n = 0; n < 8; ++n) {
+      const control::ReelLink* link = links[p * 2U + n / 4U];
+      if (link == nullptr) continue;
+      const control::ReelFeedback& fb = link->reel(static_cast<std::uint8_t>(n));
+      const bool st = fb.statuses > 0U && fb.status_age <= max_age_cycles;
+      const bool hb = fb.heartbeats > 0U && fb.heartbeat_age <= max_age_cycles;
+      if (!st && !hb) continue;
+      // The newer of the two says what the reel is now (a status at 1 kHz, a heartbeat at 10 Hz).
+      const std::uint8_t s = st && (!hb || fb.status_age <= fb.heartbeat_age) ? fb.status.state : fb.heartbeat.state;
+      if (s >= static_cast<std::uint8_t>(protocol::ReelState::kTimeout) &&
+          s <= static_cast<std::uint8_t>(protocol::ReelState::kEStop)) {
+        l |= static_cast<LatchedReels>(s) << (4U * (p * 8U + n));
+      }
+    }
+  }
+  return l;
+}
+
+std::string describe_latched(LatchedReels l) {
+  std::string out;
+  for (int p = 0; p < 2; ++p) {
+    for (int n = 0; n < 8; ++n) {
+      const std::uint8_t s = latched_state(l, p, n);
+      if (s == 0U) continue;
+      if (!out.empty()) out += ", ";
+      out += p == 0 ? "left reel " : "right reel ";
+      out += std::to_string(n);
+      out += s == static_cast<std::uint8_t>(protocol::ReelState::kTimeout) ? " TIMEOUT"
+             : s == static_cast<std::uint8_t>(protocol::ReelState::kFault) ? " FAULT"
+                                                                           : " ESTOP";
+    }
+  }
+  return out;
+}
 
 Bridge::~Bridge() {
   stop();
@@ -97,12 +175,25 @@ std::string Bridge::open(const BridgeOptions& opt) {
     std::string e = node_->open(no);
     if (!e.empty()) return e;
     contacts_dds_ = std::make_unique<haptics::ContactDds>();
+    std::array<dds_entity_t, kMaxParticipants> before{};
+    const dds_return_t nb = dds_lookup_participant(opt.domain, before.data(), before.size());
+    if (nb < 0) return std::string("dds_lookup_participant: ") + dds_strretcode(nb);
     std::string ce;
     if (!contacts_dds_->open(opt.domain, false, true, ce, opt.machine)) return "contact sets: " + ce;
     for (std::size_t t = 0; t < dds::kTopics; ++t) {
       const auto topic = static_cast<dds::Topic>(t);
       const bool sub = topic == dds::Topic::kCommand;
       if ((sub ? node_->reader(topic) : node_->writer(topic)) <= 0) return node_->error();
+    }
+    if (opt.dds_poll_ms <= 0) {
+      std::string we = find_contact_readers(opt.domain, before, nb, contact_readers_);
+      if (!we.empty()) return "contact sets: " + we;
+      waiter_ = std::make_unique<DdsWaiter>();
+      we = waiter_->open();
+      for (std::size_t f = 0; f < 2 && we.empty(); ++f)
+        we = waiter_->add_reader(contact_readers_[f], haptics::kContactTopic[f]);
+      if (we.empty()) we = waiter_->add_reader(node_->reader(dds::Topic::kCommand), "command");
+      if (!we.empty()) return "DDS waitset: " + we;
     }
     if (!opt.token_path.empty()) {
       dds::Token tok{};
@@ -125,6 +216,7 @@ void Bridge::start() {
 
 void Bridge::stop() {
   stop_ = true;
+  if (waiter_) waiter_->stop();  // the DDS thread leaves its wait at once
   if (rt_thread_.joinable()) rt_thread_.join();
   if (dds_thread_.joinable()) dds_thread_.join();
   running_ = false;
@@ -138,6 +230,10 @@ void Bridge::rt_loop() {
   std::array<std::uint16_t, 2> last_hazards{};
   std::array<haptics::ContactSet, 2> sets{};
   std::uint32_t k = 0U;
+  const std::array<const control::ReelLink*, 4> links{links_[0].get(), links_[1].get(), links_[2].get(),
+                                                      links_[3].get()};
+  LatchedReels latched_now = 0U;
+  const char* note = nullptr;  // the bridge's own refusal, shown until the next operator action
   while (!stop_.load(std::memory_order_relaxed)) {
     const std::int64_t wake = timer.wait();
     const double dt_s = last_wake < 0 ? 1e-3 : static_cast<double>(wake - last_wake) * 1e-9;
@@ -145,6 +241,7 @@ void Bridge::rt_loop() {
     // Read: operator actions (already authorised by the DDS thread) and the newest contact sets.
     RtOp op{};
     while (ops_.pop(op)) {
+      note = nullptr;
       switch (op) {
         case RtOp::kEStop:
           ctl_->estop();
@@ -153,7 +250,12 @@ void Bridge::rt_loop() {
           ctl_->stop();
           break;
         case RtOp::kArm:
-          (void)ctl_->arm();  // a refusal shows in reason()
+          // The sequencer would clear latched reels itself while arming: the operator does it.
+          if (latched_now != 0U) {
+            note = "arm: refused, reels are latched (clear faults first; latched_text() names them)";
+          } else {
+            (void)ctl_->arm();  // a refusal shows in reason()
+          }
           break;
         case RtOp::kActivate:
           (void)ctl_->activate();
@@ -161,16 +263,32 @@ void Bridge::rt_loop() {
         case RtOp::kReset:
           (void)ctl_->reset();
           break;
+        case RtOp::kClearFaults:
+          note = clear_latched(latched_now);
+          break;
       }
     }
     std::array<const haptics::ContactSet*, 2> fresh{nullptr, nullptr};
     for (std::size_t f = 0; f < 2; ++f) {
-      if (inbox_[f]->take(sets[f])) fresh[f] = &sets[f];
+      if (inbox_[f]->take(sets[f])) {
+        fresh[f] = &sets[f];
+        const std::int64_t age_ns = rt::mono_ns() - sets[f].stamp_ns;
+        if (age_ns >= 0 && age_ns < 1000000000LL) contact_age_.record(static_cast<double>(age_ns) * 1e-3);
+      }
     }
     // Compute and write (the controller sends the setpoints on the buses itself).
     const control::MachineOutputs& out = ctl_->step(static_cast<double>(wake) * 1e-9, dt_s, fresh);
-    state_.store(static_cast<std::uint8_t>(out.state), std::memory_order_relaxed);
-    reason_.store(ctl_->reason(), std::memory_order_relaxed);  // static strings only
+    // The start-up self-test's latched-reel check: the controller's READY admits latched reels
+    // (its arming sequence would clear them); the bridge holds SELF_TEST until none is latched.
+    latched_now = latched_reels(links);
+    clear_step(latched_now);
+    const bool gated =
+        latched_now != 0U && (out.state == control::HostState::kSelfTest || out.state == control::HostState::kReady);
+    const control::HostState shown = gated ? control::HostState::kSelfTest : out.state;
+    latched_.store(latched_now, std::memory_order_relaxed);
+    state_.store(static_cast<std::uint8_t>(shown), std::memory_order_relaxed);
+    reason_.store(gated ? kLatchedReason : (note != nullptr ? note : ctl_->reason()),
+                  std::memory_order_relaxed);  // static strings only
     // Hand over to the non-real-time side: never waits; a full queue is a counted drop.
     for (std::size_t p = 0; p < 2; ++p) {
       const std::uint16_t appeared = static_cast<std::uint16_t>(out.platform[p].hazards & ~last_hazards[p]);
@@ -189,7 +307,7 @@ void Bridge::rt_loop() {
       if (k % kPlatformStateEvery == 0U) {
         for (int p = 0; p < 2; ++p) {
           cdli_msg_PlatformState s;
-          fill_platform(p, *ctl_, wake, s);
+          fill_platform(p, *ctl_, shown, wake, s);
           (void)pub_platform_.push(s);
         }
       }
@@ -222,8 +340,46 @@ void Bridge::rt_loop() {
         }
       }
     }
+    if (k % kStatsEvery == 0U) contact_age_.publish();
     cycles_.store(k, std::memory_order_relaxed);
     stats_->record(wake, rt::mono_ns(), timer.skipped());
+  }
+}
+
+const char* Bridge::clear_latched(LatchedReels latched) {
+  const control::HostState s = ctl_->state();
+  if (s != control::HostState::kSelfTest && s != control::HostState::kReady) {
+    return "clear faults: refused, only in SELF_TEST or READY (reset a stopped host first)";
+  }
+  if (latched == 0U) return "clear faults: no reel is latched";
+  clear_countdown_ = kClearCycles;
+  return nullptr;
+}
+
+void Bridge::clear_step(LatchedReels latched) {
+  if (clear_countdown_ == 0U) return;
+  --clear_countdown_;
+  const control::HostState s = ctl_->state();
+  if (s != control::HostState::kSelfTest && s != control::HostState::kReady) {
+    clear_countdown_ = 0U;  // the host moved on (e-stop, ...): the window ends
+    return;
+  }
+  // A TIMEOUT's cause is gone for the firmware only once valid setpoints flow again: disabled
+  // ones (nothing is energised) to the buses of latched reels for the whole window, and the
+  // ClearFaults twice inside it (a lost frame), only to reels still latched.
+  const std::array<double, control::kReelsPerPlatform> zero{};
+  const bool send_clear = clear_countdown_ == kClearCycles - 10U || clear_countdown_ == kClearCycles - 20U;
+  for (std::size_t b = 0; b < 4; ++b) {
+    bool any = false;
+    const int p = static_cast<int>(b / 2U);
+    for (int n = static_cast<int>(b % 2U) * 4; n < static_cast<int>(b % 2U) * 4 + 4; ++n) {
+      if (latched_state(latched, p, n) == 0U) continue;
+      any = true;
+      if (send_clear && links_[b]->command(static_cast<std::uint8_t>(n), protocol::Command::kClearFaults)) {
+        clears_sent_.fetch_add(1U, std::memory_order_relaxed);
+      }
+    }
+    if (any) (void)links_[b]->setpoints(protocol::SetpointMode::kDisabled, zero, 0U);
   }
 }
 
@@ -249,113 +405,145 @@ void Bridge::dds_loop() {
   g.tau_max_N = static_cast<float>(machine_.tension_max_N);
   (void)node_->write(dds::Topic::kGeometry, &g);
   std::uint32_t tick = 0U;
+  // The periodic outputs (state, statistics, events, the parameter service) every 1 ms; contact
+  // sets and commands as soon as they arrive (waitset), or every poll in the old poll mode.
+  std::int64_t next_ns = rt::mono_ns() + kPeriodNs;
   while (!stop_.load(std::memory_order_relaxed)) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (waiter_) {
+      const std::int64_t now = rt::mono_ns();
+      if (now < next_ns) {
+        const DdsWaiter::Wake w = waiter_->wait_until(next_ns);
+        if (w == DdsWaiter::Wake::kStop) break;
+        if (w == DdsWaiter::Wake::kData) {
+          take_inputs();
+          continue;
+        }
+        if (w == DdsWaiter::Wake::kError) {
+          // Counted (dds_wait_errors()); never a busy loop: the rest of this period is slept.
+          const std::int64_t left = next_ns - rt::mono_ns();
+          if (left > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(left));
+        }
+      }
+      next_ns += kPeriodNs;
+      if (next_ns <= now) next_ns = now + kPeriodNs;  // behind: no burst of catch-up rounds
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(opt_.dds_poll_ms > 0 ? opt_.dds_poll_ms : 1));
+    }
     ++tick;
-    (void)contacts_dds_->poll(*inbox_[0], *inbox_[1]);
-    // Operator commands: authority is checked here, before anything reaches the real-time side.
-    std::array<cdli_msg_Command, 8> cmds{};
-    const int n = node_->take(dds::Topic::kCommand, cmds.data(), sizeof(cdli_msg_Command), 8);
-    for (int i = 0; i < n; ++i) {
-      const cdli_msg_Command& c = cmds[static_cast<std::size_t>(i)];
-      cdli_msg_CommandReply rep{};
-      rep.nonce = c.nonce;
-      dds::Verdict v = dds::Verdict::kBadMac;
-      if (verifier_) {
-        v = verifier_->check(c, realtime_ns());
-      } else if (!dds::needs_authority(static_cast<dds::CommandOp>(c.op))) {
-        v = dds::Verdict::kNoAuthorityNeeded;
+    take_inputs();
+    publish_outputs(tick, event_seq);
+  }
+}
+
+void Bridge::take_inputs() {
+  (void)contacts_dds_->poll(*inbox_[0], *inbox_[1]);
+  // Operator commands: authority is checked here, before anything reaches the real-time side.
+  std::array<cdli_msg_Command, 8> cmds{};
+  const int n = node_->take(dds::Topic::kCommand, cmds.data(), sizeof(cdli_msg_Command), 8);
+  for (int i = 0; i < n; ++i) {
+    const cdli_msg_Command& c = cmds[static_cast<std::size_t>(i)];
+    cdli_msg_CommandReply rep{};
+    rep.nonce = c.nonce;
+    dds::Verdict v = dds::Verdict::kBadMac;
+    if (verifier_) {
+      v = verifier_->check(c, realtime_ns());
+    } else if (!dds::needs_authority(static_cast<dds::CommandOp>(c.op))) {
+      v = dds::Verdict::kNoAuthorityNeeded;
+    }
+    const bool ok = v == dds::Verdict::kOk || v == dds::Verdict::kNoAuthorityNeeded;
+    bool queued = false;
+    if (ok) {
+      switch (static_cast<dds::CommandOp>(c.op)) {
+        case dds::CommandOp::kEStop:
+          queued = ops_.push(RtOp::kEStop);
+          break;
+        case dds::CommandOp::kDisable:
+          queued = ops_.push(RtOp::kStop);
+          break;
+        case dds::CommandOp::kArm:
+          queued = ops_.push(RtOp::kArm);
+          break;
+        case dds::CommandOp::kClearFaults:
+          queued = ops_.push(RtOp::kClearFaults);
+          break;
+        case dds::CommandOp::kActivate:
+        case dds::CommandOp::kSetMode:
+          queued = ops_.push(RtOp::kActivate);
+          break;
+        case dds::CommandOp::kReset:
+          queued = ops_.push(RtOp::kReset);
+          break;
+        case dds::CommandOp::kParamGet:
+        case dds::CommandOp::kParamSet:
+        case dds::CommandOp::kParamSave:
+          if (param_request(c, rep)) continue;  // the reel's answer is the reply
+          (void)node_->write(dds::Topic::kCommandReply, &rep);
+          continue;
+        default:
+          break;
       }
-      const bool ok = v == dds::Verdict::kOk || v == dds::Verdict::kNoAuthorityNeeded;
-      bool queued = false;
-      if (ok) {
-        switch (static_cast<dds::CommandOp>(c.op)) {
-          case dds::CommandOp::kEStop:
-            queued = ops_.push(RtOp::kEStop);
-            break;
-          case dds::CommandOp::kDisable:
-            queued = ops_.push(RtOp::kStop);
-            break;
-          case dds::CommandOp::kArm:
-          case dds::CommandOp::kClearFaults:
-            queued = ops_.push(RtOp::kArm);
-            break;
-          case dds::CommandOp::kActivate:
-          case dds::CommandOp::kSetMode:
-            queued = ops_.push(RtOp::kActivate);
-            break;
-          case dds::CommandOp::kReset:
-            queued = ops_.push(RtOp::kReset);
-            break;
-          case dds::CommandOp::kParamGet:
-          case dds::CommandOp::kParamSet:
-          case dds::CommandOp::kParamSave:
-            if (param_request(c, rep)) continue;  // the reel's answer is the reply
-            (void)node_->write(dds::Topic::kCommandReply, &rep);
-            continue;
-          default:
-            break;
+    }
+    rep.accepted = queued ? 1U : 0U;
+    rep.code = static_cast<std::uint16_t>(v);
+    const char* why = !ok ? dds::to_string(v) : (queued ? "queued" : "not supported by this bridge yet");
+    (void)std::snprintf(rep.text, sizeof(rep.text), "%s", why);
+    (void)node_->write(dds::Topic::kCommandReply, &rep);
+  }
+}
+
+void Bridge::publish_outputs(std::uint32_t tick, std::uint32_t& event_seq) {
+  param_poll(rt::mono_ns());
+  cdli_msg_PlatformState ps{};
+  while (pub_platform_.pop(ps)) (void)node_->write(dds::Topic::kPlatformState, &ps);
+  ReelSnapshot rs{};
+  while (pub_reels_.pop(rs)) {
+    for (std::size_t b = 0; b < 2; ++b)
+      bus_rx_[rs.head.platform & 1U][b] = {rs.head.bus_rx_frames[b], rs.head.bus_rx_errors[b],
+                                           rs.head.bus_rx_no_epoch[b], rs.head.bus_rx_foreign[b]};
+    rs.head.reels = {8, 8, rs.entries.data(), false};
+    (void)node_->write(dds::Topic::kReelStates, &rs.head);
+  }
+  HazardEvent e{};
+  while (hazard_events_dds_.pop(e)) {
+    cdli_msg_SafetyEvent ev{};
+    ev.stamp_ns = e.stamp_ns;
+    ev.seq = event_seq++;
+    ev.source = 0;
+    ev.severity = 2;
+    ev.platform = e.platform;
+    ev.reel = 255;
+    ev.code = e.hazards;
+    (void)std::snprintf(ev.text, sizeof(ev.text), "platform %u: hazards 0x%04x in %.9s: %.50s", e.platform, e.hazards,
+                        control::to_string(static_cast<control::HostState>(e.host_state)), e.text.data());
+    (void)node_->write(dds::Topic::kSafetyEvent, &ev);
+  }
+  if (tick % kStatsEvery == 0U) {
+    rt::CycleSummary s;
+    if (stats_->published(s)) {
+      cdli_msg_BridgeStats bs{};
+      bs.stamp_ns = rt::mono_ns();
+      bs.cycles = s.cycles;
+      bs.misses = s.misses;
+      bs.skipped = s.skipped;
+      bs.period_p50_us = static_cast<float>(s.period_p50_us);
+      bs.period_p999_us = static_cast<float>(s.period_p999_us);
+      bs.jitter_p999_us = static_cast<float>(s.jitter_p999_us);
+      bs.compute_p50_us = static_cast<float>(s.compute_p50_us);
+      bs.compute_p99_us = static_cast<float>(s.compute_p99_us);
+      bs.compute_p999_us = static_cast<float>(s.compute_p999_us);
+      bs.compute_max_us = static_cast<float>(s.compute_max_us);
+      bs.dds_queue_drops = static_cast<std::uint32_t>(pub_platform_.drops() + pub_reels_.drops());
+      bs.can_tx_errors = tx_failed_.load(std::memory_order_relaxed);
+      for (const auto& plat : bus_rx_) {
+        for (const RxSplit& x : plat) {
+          bs.can_rx_rejects += x.errors;
+          bs.can_rx_no_epoch += x.no_epoch;
+          bs.can_rx_foreign += x.foreign;
         }
       }
-      rep.accepted = queued ? 1U : 0U;
-      rep.code = static_cast<std::uint16_t>(v);
-      const char* why = !ok ? dds::to_string(v) : (queued ? "queued" : "not supported by this bridge yet");
-      (void)std::snprintf(rep.text, sizeof(rep.text), "%s", why);
-      (void)node_->write(dds::Topic::kCommandReply, &rep);
-    }
-    param_poll(rt::mono_ns());
-    cdli_msg_PlatformState ps{};
-    while (pub_platform_.pop(ps)) (void)node_->write(dds::Topic::kPlatformState, &ps);
-    ReelSnapshot rs{};
-    while (pub_reels_.pop(rs)) {
-      for (std::size_t b = 0; b < 2; ++b)
-        bus_rx_[rs.head.platform & 1U][b] = {rs.head.bus_rx_frames[b], rs.head.bus_rx_errors[b],
-                                             rs.head.bus_rx_no_epoch[b], rs.head.bus_rx_foreign[b]};
-      rs.head.reels = {8, 8, rs.entries.data(), false};
-      (void)node_->write(dds::Topic::kReelStates, &rs.head);
-    }
-    HazardEvent e{};
-    while (hazard_events_dds_.pop(e)) {
-      cdli_msg_SafetyEvent ev{};
-      ev.stamp_ns = e.stamp_ns;
-      ev.seq = event_seq++;
-      ev.source = 0;
-      ev.severity = 2;
-      ev.platform = e.platform;
-      ev.reel = 255;
-      ev.code = e.hazards;
-      (void)std::snprintf(ev.text, sizeof(ev.text), "platform %u: hazards 0x%04x in %.9s: %.50s", e.platform, e.hazards,
-                          control::to_string(static_cast<control::HostState>(e.host_state)), e.text.data());
-      (void)node_->write(dds::Topic::kSafetyEvent, &ev);
-    }
-    if (tick % kStatsEvery == 0U) {
-      rt::CycleSummary s;
-      if (stats_->published(s)) {
-        cdli_msg_BridgeStats bs{};
-        bs.stamp_ns = rt::mono_ns();
-        bs.cycles = s.cycles;
-        bs.misses = s.misses;
-        bs.skipped = s.skipped;
-        bs.period_p50_us = static_cast<float>(s.period_p50_us);
-        bs.period_p999_us = static_cast<float>(s.period_p999_us);
-        bs.jitter_p999_us = static_cast<float>(s.jitter_p999_us);
-        bs.compute_p50_us = static_cast<float>(s.compute_p50_us);
-        bs.compute_p99_us = static_cast<float>(s.compute_p99_us);
-        bs.compute_p999_us = static_cast<float>(s.compute_p999_us);
-        bs.compute_max_us = static_cast<float>(s.compute_max_us);
-        bs.dds_queue_drops = static_cast<std::uint32_t>(pub_platform_.drops() + pub_reels_.drops());
-        bs.can_tx_errors = tx_failed_.load(std::memory_order_relaxed);
-        for (const auto& plat : bus_rx_) {
-          for (const RxSplit& x : plat) {
-            bs.can_rx_rejects += x.errors;
-            bs.can_rx_no_epoch += x.no_epoch;
-            bs.can_rx_foreign += x.foreign;
-          }
-        }
-        bs.rt_fifo = rt_report_.fifo ? 1U : 0U;
-        bs.rt_memory_locked = rt_report_.memory_locked ? 1U : 0U;
-        (void)node_->write(dds::Topic::kBridgeStats, &bs);
-      }
+      bs.rt_fifo = rt_report_.fifo ? 1U : 0U;
+      bs.rt_memory_locked = rt_report_.memory_locked ? 1U : 0U;
+      (void)node_->write(dds::Topic::kBridgeStats, &bs);
     }
   }
 }

@@ -2,7 +2,7 @@
 // cdli-bridge: the live system's host at 1 kHz (docs/bridge.md).
 //   cdli-bridge [--config FILE] (--udp-base PORT | --buses L0,L1,R0,R1) [--machine NAME]
 //               [--domain N] [--token FILE] [--fifo PRIO] [--cpu N] [--no-mlock] [--no-sensors]
-//               [--auto-arm] [--run-for-s S] [--no-dds]
+//               [--auto-arm] [--run-for-s S] [--no-dds] [--dds-poll-ms N]
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -23,10 +23,12 @@ int usage() {
       stderr,
       "usage: cdli-bridge [--config FILE] (--udp-base PORT | --buses L0,L1,R0,R1) [--machine NAME]\n"
       "                   [--domain N] [--token FILE] [--fifo PRIO] [--cpu N] [--no-mlock] [--no-sensors]\n"
-      "                   [--auto-arm] [--run-for-s S] [--no-dds]\n"
+      "                   [--auto-arm] [--run-for-s S] [--no-dds] [--dds-poll-ms N]\n"
       "  --udp-base PORT  the four buses on udp:239.255.0.1:PORT..PORT+3 (left 0, left 1, right 0, right 1)\n"
       "  --buses ...      four CanPort specs, e.g. socketcan:can0,socketcan:can1,socketcan:can2,socketcan:can3\n"
-      "  --auto-arm       arm once the self-test passes and activate once armed (demo, tests)\n");
+      "  --auto-arm       arm once the self-test passes and activate once armed (demo, tests); never clears\n"
+      "                   a latched reel (the operator's clear faults does)\n"
+      "  --dds-poll-ms N  the DDS thread polls every N ms instead of waiting on its waitset (comparison)\n");
   return 2;
 }
 }  // namespace
@@ -73,6 +75,9 @@ int main(int argc, char** argv) {
       run_for_s = std::atof(argv[++i]);
     } else if (a == "--no-dds") {
       opt.dds = false;
+    } else if (a == "--dds-poll-ms" && v) {
+      opt.dds_poll_ms = std::atoi(argv[++i]);
+      if (opt.dds_poll_ms < 1 || opt.dds_poll_ms > 1000) return usage();
     } else {
       return usage();
     }
@@ -92,6 +97,7 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   bool reported = false;
   cdli::control::HostState last = cdli::control::HostState::kBoot;
+  cdli::bridge::LatchedReels last_latched = 0U;
   while (g_stop == 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!reported && bridge.cycles() > 10U) {
@@ -109,6 +115,19 @@ int main(int argc, char** argv) {
       if (auto_arm && s == cdli::control::HostState::kReady) (void)bridge.request(cdli::bridge::RtOp::kArm);
       if (auto_arm && s == cdli::control::HostState::kArmed) (void)bridge.request(cdli::bridge::RtOp::kActivate);
     }
+    const cdli::bridge::LatchedReels l = bridge.latched();
+    if (l != last_latched) {
+      if (l != 0U) {
+        std::printf(
+            "cdli-bridge: self-test: reels latched: %s (READY and arming refused until the operator's clear "
+            "faults releases them)\n",
+            cdli::bridge::describe_latched(l).c_str());
+      } else {
+        std::printf("cdli-bridge: no reel latched\n");
+      }
+      std::fflush(stdout);
+      last_latched = l;
+    }
     cdli::bridge::HazardEvent e;
     while (bridge.take_hazard(e)) {
       std::printf("cdli-bridge: platform %u hazards 0x%04x %s\n", e.platform, e.hazards, e.text.data());
@@ -124,6 +143,13 @@ int main(int argc, char** argv) {
     std::printf("cdli-bridge: %llu cycles, %.3f %% outside +-5 %%, compute p50 %.0f us p99.9 %.0f us max %.0f us\n",
                 static_cast<unsigned long long>(st.cycles), 100.0 * st.miss_rate(), st.compute_p50_us,
                 st.compute_p999_us, st.compute_max_us);
+  }
+  cdli::rt::LatencySummary age;
+  if (bridge.contact_age(age) && age.count > 0U) {
+    std::printf(
+        "cdli-bridge: contact-set age at the 1 kHz thread (%s): %llu sets, p50 %.0f us p99 %.0f us max %.0f us\n",
+        opt.dds_poll_ms > 0 ? "poll" : "waitset", static_cast<unsigned long long>(age.count), age.p50_us, age.p99_us,
+        age.max_us);
   }
   return 0;
 }

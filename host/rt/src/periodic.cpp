@@ -182,4 +182,38 @@ bool CycleStats::published(CycleSummary& out) const noexcept {
   return false;
 }
 
+LatencySummary LatencyStats::summary() const noexcept {
+  LatencySummary s;
+  s.count = hist_.count();
+  s.p50_us = hist_.percentile_us(0.5);
+  s.p99_us = hist_.percentile_us(0.99);
+  s.p999_us = hist_.percentile_us(0.999);
+  s.max_us = hist_.max_us();
+  s.mean_us = hist_.mean_us();
+  return s;
+}
+
+void LatencyStats::publish() noexcept {
+  const LatencySummary s = summary();
+  const std::uint32_t q = seq_.load(std::memory_order_relaxed);
+  seq_.store(q + 1U, std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_release);
+  shared_ = s;
+  seq_.store(q + 2U, std::memory_order_release);
+}
+
+bool LatencyStats::published(LatencySummary& out) const noexcept {
+  for (int i = 0; i < 16; ++i) {
+    const std::uint32_t a = seq_.load(std::memory_order_acquire);
+    if ((a & 1U) != 0U) continue;
+    const LatencySummary copy = shared_;
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if (seq_.load(std::memory_order_relaxed) == a) {
+      out = copy;
+      return a != 0U;
+    }
+  }
+  return false;
+}
+
 }  // namespace cdli::rt

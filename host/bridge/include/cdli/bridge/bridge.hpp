@@ -9,6 +9,7 @@
 // replay) before they reach the real-time thread, and publishes PlatformState, ReelStates,
 // SafetyEvent, BridgeStats and the Geometry. The two threads share nothing but SPSC queues and
 // the inboxes' triple buffers: no locks, no waits.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -16,6 +17,7 @@
 #include <thread>
 
 #include "can/can_backends.hpp"
+#include "cdli/bridge/dds_waiter.hpp"
 #include "cdli/bridge/reel_entry.hpp"
 #include "cdli/control/machine_controller.hpp"
 #include "cdli/control/reel_link.hpp"
@@ -40,10 +42,30 @@ struct BridgeOptions {
   control::MachineControllerConfig control{};
   bool dds{true};          // false: no DDS thread (tests of the real-time side)
   std::uint16_t epoch{0};  // 0: drawn from the clock at start
+  // 0: the DDS thread waits on a waitset (contact sets and commands taken on arrival); N > 0:
+  // it sleeps N ms between polls, as before the waitset (kept to measure the difference).
+  int dds_poll_ms{0};
 };
 
+// Reels latched in TIMEOUT, FAULT or ESTOP, 4 bits per reel (platform * 8 + node): the ReelState
+// value, 0 when not latched. The bridge refuses READY (and arming) while any is set.
+using LatchedReels = std::uint64_t;
+[[nodiscard]] inline std::uint8_t latched_state(LatchedReels l, int platform, int node) {
+  return static_cast<std::uint8_t>((l >> (4U * static_cast<unsigned>(platform * 8 + node))) & 0xFU);
+}
+// Every reel's state from the newer of its status and its heartbeat, if that is at most
+// `max_age_cycles` old; a reel not heard within that is not latched (the controller's self-test
+// waits for it). links: left 0, left 1, right 0, right 1.
+[[nodiscard]] LatchedReels latched_reels(const std::array<const control::ReelLink*, 4>& links,
+                                         std::uint32_t max_age_cycles = 250U);
+// "left reel 2 TIMEOUT, right reel 5 FAULT"; empty when none.
+[[nodiscard]] std::string describe_latched(LatchedReels l);
+
 // What the real-time thread does on the operator's behalf (already authorised).
-enum class RtOp : std::uint8_t { kEStop, kStop, kArm, kActivate, kReset };
+// kClearFaults (only in SELF_TEST or READY): for 40 cycles disabled setpoints to the buses of
+// the reels latched now (the firmware clears a TIMEOUT only while valid setpoints flow) and a
+// ClearFaults to each still latched, at 10 and 20 cycles. The bridge never clears on its own.
+enum class RtOp : std::uint8_t { kEStop, kStop, kArm, kActivate, kReset, kClearFaults };
 
 // A hazard the real-time thread saw appear (for the event log and the tests).
 struct HazardEvent {
@@ -77,12 +99,28 @@ class Bridge {
   [[nodiscard]] bool stats(rt::CycleSummary& s) const { return stats_ ? stats_->published(s) : false; }
   [[nodiscard]] const rt::RtReport& rt_report() const { return rt_report_; }
   [[nodiscard]] std::uint64_t cycles() const { return cycles_.load(); }
-  // Why the last command was refused or why SELF_TEST has not passed (the controller's).
+  // Why the last command was refused or why SELF_TEST has not passed (the controller's, or the
+  // bridge's latched-reel check: latched_text() then names the reels).
   [[nodiscard]] const char* reason() const { return reason_.load(); }
+  [[nodiscard]] LatchedReels latched() const { return latched_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::string latched_text() const { return describe_latched(latched()); }
+  // ClearFaults commands sent on the operator's behalf (kClearFaults), in total.
+  [[nodiscard]] std::uint64_t clears_sent() const { return clears_sent_.load(std::memory_order_relaxed); }
+  // Contact-set age when the 1 kHz thread takes it: its stamp (the VEM's CLOCK_MONOTONIC at
+  // publication) to the take, so DDS transit + the DDS thread's wait + the hand-over.
+  [[nodiscard]] bool contact_age(rt::LatencySummary& s) const { return contact_age_.published(s); }
+  // The DDS thread's wake-ups by a sample (waitset mode; 0 in poll mode) and the wait's errors.
+  [[nodiscard]] std::uint64_t dds_data_wakes() const { return waiter_ ? waiter_->data_wakes() : 0U; }
+  [[nodiscard]] std::uint64_t dds_wait_errors() const { return waiter_ ? waiter_->errors() : 0U; }
 
  private:
   void rt_loop();
   void dds_loop();
+  void take_inputs();  // DDS thread: contact sets into the inboxes, operator commands verified
+  void publish_outputs(std::uint32_t tick, std::uint32_t& event_seq);
+  // Real-time thread: ClearFaults to each latched reel; nullptr, or why it was refused.
+  const char* clear_latched(LatchedReels latched);
+  void clear_step(LatchedReels latched);  // each cycle, after the controller's step
   // Parameter service (kParamGet/kParamSet/kParamSave): the DDS thread forwards each to the
   // reel's parameter service over CAN on ports of its own (one more socket per bus, opened on
   // demand and closed when idle, so that the real-time thread's ReelLinks never see these
@@ -110,6 +148,9 @@ class Bridge {
   std::unique_ptr<rt::CycleStats> stats_;
   std::unique_ptr<haptics::ContactDds> contacts_dds_;
   std::unique_ptr<dds::Node> node_;
+  // After contacts_dds_ and node_: destroyed first (its conditions are on their readers).
+  std::unique_ptr<DdsWaiter> waiter_;
+  std::array<dds_entity_t, 2> contact_readers_{};
   std::unique_ptr<dds::Verifier> verifier_;
   std::array<std::unique_ptr<haptics::ContactInbox>, 2> inbox_{};
 
@@ -142,6 +183,10 @@ class Bridge {
   std::atomic<std::uint8_t> state_{0};
   std::atomic<std::uint64_t> cycles_{0};
   std::atomic<const char*> reason_{""};
+  std::atomic<LatchedReels> latched_{0U};
+  std::atomic<std::uint64_t> clears_sent_{0U};
+  std::uint32_t clear_countdown_{0U};  // real-time thread only
+  rt::LatencyStats contact_age_{};
   std::thread rt_thread_;
   std::thread dds_thread_;
 };

@@ -117,4 +117,26 @@ class CycleStats {
   CycleSummary shared_{};
 };
 
+// A latency distribution owned by one thread (record() and publish() there), read by any other
+// through the same seqlock as CycleStats: the writer never waits, a reader retries.
+struct LatencySummary {
+  std::uint64_t count{0};
+  double p50_us{0.0}, p99_us{0.0}, p999_us{0.0}, max_us{0.0}, mean_us{0.0};
+};
+class LatencyStats {
+ public:
+  void record(double us) noexcept { hist_.add(us); }
+  // Refreshes the copy other threads read (a few us: three percentile scans of the bins).
+  void publish() noexcept;
+  [[nodiscard]] LatencySummary summary() const noexcept;
+  [[nodiscard]] const Histogram& histogram() const noexcept { return hist_; }
+  // Any thread; false if no copy was published yet or none could be read within a few tries.
+  bool published(LatencySummary& out) const noexcept;
+
+ private:
+  Histogram hist_{};
+  mutable std::atomic<std::uint32_t> seq_{0U};
+  LatencySummary shared_{};
+};
+
 }  // namespace cdli::rt

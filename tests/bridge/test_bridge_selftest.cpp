@@ -1,0 +1,278 @@
+// SPDX-License-Identifier: Apache-2.0
+// A restarted bridge must not report READY while reels are latched (TIMEOUT, FAULT, ESTOP).
+// 1. latched_reels()/describe_latched() on a real ReelLink on an in-memory bus fed with frames
+//    encoded by hand: the state from a fresh status, else from the heartbeat, never from a reel
+//    not heard; the text names each reel and its state.
+// 2. The whole bridge against 16 real firmware cores (fw::ReelController on the fake HAL and the
+//    reel plant, tests/control/fw_machine.hpp) on four UDP buses, stepped by one thread on a
+//    simulated clock: a previous host arms left reel 2 and right reel 5 and dies, so their own
+//    setpoint watchdogs latch them in TIMEOUT (the firmware's state, read from the cores
+//    themselves, is the oracle). A new bridge then holds SELF_TEST naming both, refuses arming,
+//    sends no ClearFaults on its own; the operator's clear faults releases them and it is READY.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "can/can_backends.hpp"
+#include "cdli/bridge/bridge.hpp"
+#include "cdli/control/reel_link.hpp"
+#include "cdli/protocol/protocol.hpp"
+#include "common.hpp"
+#include "fw_machine.hpp"
+
+using namespace cdli;
+using namespace cdli::protocol;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct MemRig {
+  std::unique_ptr<can::CanPort> host;
+  std::unique_ptr<can::CanPort> bus;
+  control::ReelLink link;
+  explicit MemRig(const std::string& spec)
+      : host(can::open_port(spec).port),
+        bus(can::open_port(spec).port),
+        link(*host, control::ReelLinkConfig{0, 0, 4, true, false, 0x1234}) {}
+  template <typename T>
+  void send(const T& m, std::uint8_t node, std::uint16_t epoch) {
+    can::Frame f;
+    ASSERT_TRUE(encode(m, node, epoch, f).ok());
+    ASSERT_EQ(bus->send(f), can::PortStatus::kOk);
+  }
+  void heartbeat(std::uint8_t node, ReelState s, std::uint8_t seq) {
+    NodeHeartbeat hb{};
+    hb.epoch = static_cast<std::uint16_t>(0x7100U + node);
+    hb.state = static_cast<std::uint8_t>(s);
+    hb.seq = seq;
+    send(hb, node, 0U);
+  }
+  void status(std::uint8_t node, ReelState s, std::uint8_t seq) {
+    ReelStatus st{};
+    st.state = static_cast<std::uint8_t>(s);
+    st.seq = seq;
+    send(st, node, static_cast<std::uint16_t>(0x7100U + node));
+  }
+};
+
+}  // namespace
+
+TEST(BridgeSelfTest, LatchedReelsFromStatusElseHeartbeatAndNeverAReelNotHeard) {
+  MemRig r("mem:bridge-selftest-latched");
+  // Node 0 IDLE, 1 TIMEOUT, 2 FAULT (status), 3 ESTOP by heartbeat only.
+  r.heartbeat(0, ReelState::kIdle, 0);
+  r.heartbeat(1, ReelState::kTimeout, 0);
+  r.heartbeat(2, ReelState::kFault, 0);
+  r.heartbeat(3, ReelState::kEStop, 0);
+  r.status(0, ReelState::kIdle, 0);
+  r.status(1, ReelState::kTimeout, 0);
+  r.status(2, ReelState::kFault, 0);
+  r.link.poll();
+  const std::array<const control::ReelLink*, 4> links{&r.link, nullptr, nullptr, nullptr};
+  bridge::LatchedReels l = bridge::latched_reels(links);
+  EXPECT_EQ(bridge::latched_state(l, 0, 0), 0U);
+  EXPECT_EQ(bridge::latched_state(l, 0, 1), static_cast<std::uint8_t>(ReelState::kTimeout));
+  EXPECT_EQ(bridge::latched_state(l, 0, 2), static_cast<std::uint8_t>(ReelState::kFault));
+  EXPECT_EQ(bridge::latched_state(l, 0, 3), static_cast<std::uint8_t>(ReelState::kEStop));
+  EXPECT_EQ(bridge::describe_latched(l), "left reel 1 TIMEOUT, left reel 2 FAULT, left reel 3 ESTOP");
+  // WHEN node 1's status says IDLE (cleared) while its older heartbeat still says TIMEOUT, THEN
+  // the newer status wins.
+  r.status(1, ReelState::kIdle, 1);
+  r.link.poll();
+  l = bridge::latched_reels(links);
+  EXPECT_EQ(bridge::latched_state(l, 0, 1), 0U);
+  // WHEN a newer heartbeat says FAULT while node 0's status (IDLE) has aged THEN the heartbeat wins.
+  r.link.poll();
+  r.heartbeat(0, ReelState::kFault, 1);
+  r.link.poll();
+  l = bridge::latched_reels(links);
+  EXPECT_EQ(bridge::latched_state(l, 0, 0), static_cast<std::uint8_t>(ReelState::kFault));
+  EXPECT_EQ(bridge::describe_latched(l), "left reel 0 FAULT, left reel 2 FAULT, left reel 3 ESTOP");
+  // Anything older than the bound counts for nothing: the reel is then not heard.
+  for (int i = 0; i < 251; ++i) r.link.poll();
+  EXPECT_EQ(bridge::latched_reels(links), 0U);
+  EXPECT_EQ(bridge::describe_latched(0U), "");
+  // The right platform's encoding: reel 5 (index 13).
+  const bridge::LatchedReels right5 = static_cast<bridge::LatchedReels>(ReelState::kFault) << (4U * 13U);
+  EXPECT_EQ(bridge::describe_latched(right5), "right reel 5 FAULT");
+}
+
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr int kSlow = 4;  // the firmware cores run several times slower under the sanitizers
+#else
+constexpr int kSlow = 1;
+#endif
+
+// 16 firmware cores on the four UDP buses, stepped every 1 ms (simulated clock: a late step is
+// only a late step, never a timeout), and a previous host on the victims' buses.
+struct UdpMachine {
+  control::testing::FwReel* reel(int p, int n) { return reels[static_cast<std::size_t>(p * 8 + n)].get(); }
+  fwtest::FakeClock clock;
+  std::array<std::string, 4> buses;
+  std::vector<std::unique_ptr<control::testing::FwReel>> reels;
+  std::array<std::unique_ptr<can::CanPort>, 4> prev_port{};
+  std::array<std::unique_ptr<control::ReelLink>, 4> prev{};
+  std::vector<std::pair<int, int>> victims;  // (platform, node)
+  std::array<std::atomic<std::uint8_t>, 16> state{};
+  std::atomic<bool> stop{false};
+  std::atomic<bool> prev_alive{true};
+  std::thread th;
+
+  UdpMachine(const std::vector<std::pair<int, int>>& v) : victims(v) {
+    const int base = 45000 + static_cast<int>(getpid() % 4000) * 4;
+    for (int b = 0; b < 4; ++b) buses[static_cast<std::size_t>(b)] = "udp:239.255.0.1:" + std::to_string(base + b);
+    clock.t_us = 1000U;
+    const mech::Machine& m = control::testing::machine();
+    for (std::uint8_t p = 0; p < 2; ++p) {
+      for (std::uint8_t n = 0; n < 8; ++n) {
+        const mech::PlatformModel& pm = m.platform[p];
+        const double rho = (pm.anchor[n] - pm.home.p - pm.home.Q * pm.attach_PF[n]).norm();
+        reels.push_back(std::make_unique<control::testing::FwReel>(clock, buses[p * 2U + n / 4U], p, n, rho));
+      }
+    }
+    for (const auto& [p, n] : victims) {
+      const std::size_t b = static_cast<std::size_t>(p * 2 + n / 4);
+      if (prev[b]) continue;
+      prev_port[b] = can::open_port(buses[b]).port;
+      control::ReelLinkConfig c;
+      c.platform = static_cast<std::uint8_t>(p);
+      c.first_node = static_cast<std::uint8_t>((n / 4) * 4);
+      c.reel_count = 4;
+      c.epoch = 0x2222;
+      prev[b] = std::make_unique<control::ReelLink>(*prev_port[b], c);
+    }
+    th = std::thread([this] { run(); });
+  }
+  ~UdpMachine() {
+    stop = true;
+    th.join();
+  }
+  // The previous host: heartbeats, Arm to its victims while IDLE, hold-minimum setpoints; once
+  // it dies (prev_alive false) it sends nothing more.
+  void run() {
+    std::uint16_t cycle = 0;
+    auto next = Clock::now();
+    while (!stop.load()) {
+      next += std::chrono::milliseconds(1);
+      std::this_thread::sleep_until(next);
+      if (Clock::now() > next + std::chrono::milliseconds(50)) next = Clock::now();  // no catch-up burst
+      ++cycle;
+      if (prev_alive.load()) {
+        std::array<double, 8> tau{};
+        tau.fill(control::testing::machine().tension_min_N);
+        for (auto& l : prev) {
+          if (!l) continue;
+          l->poll();
+          (void)l->heartbeat(control::HostState::kArmed);
+          (void)l->setpoints(SetpointMode::kHoldMinimum, tau, cycle);
+        }
+        if (cycle % 20U == 0U) {
+          for (const auto& [p, n] : victims) {
+            if (reel(p, n)->ctl->state() == ReelState::kIdle) {
+              (void)prev[static_cast<std::size_t>(p * 2 + n / 4)]->command(static_cast<std::uint8_t>(n), Command::kArm);
+            }
+          }
+        }
+      }
+      clock.t_us += 1000U;
+      for (std::size_t i = 0; i < reels.size(); ++i) {
+        reels[i]->step();
+        state[i] = static_cast<std::uint8_t>(reels[i]->ctl->state());
+      }
+    }
+  }
+  [[nodiscard]] ReelState at(int p, int n) const {
+    return static_cast<ReelState>(state[static_cast<std::size_t>(p * 8 + n)].load());
+  }
+};
+
+template <typename Pred>
+bool wait_for(Pred p, int timeout_ms) {
+  const auto end = Clock::now() + std::chrono::milliseconds(timeout_ms * kSlow);
+  while (Clock::now() < end) {
+    if (p()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return p();
+}
+
+}  // namespace
+
+TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesReadyAndClearFaultsReleasesThem) {
+  UdpMachine m({{0, 2}, {1, 5}});
+  // GIVEN a previous host armed two reels and died: each latches TIMEOUT on its own watchdog.
+  ASSERT_TRUE(
+      wait_for([&] { return m.at(0, 2) == ReelState::kPretension && m.at(1, 5) == ReelState::kPretension; }, 5000))
+      << "reel states " << static_cast<int>(m.at(0, 2)) << " " << static_cast<int>(m.at(1, 5));
+  m.prev_alive = false;
+  ASSERT_TRUE(wait_for([&] { return m.at(0, 2) == ReelState::kTimeout && m.at(1, 5) == ReelState::kTimeout; }, 5000));
+
+  // WHEN a new bridge starts on the same buses.
+  bridge::BridgeOptions opt;
+  opt.config_path = mech::default_config_path();
+  opt.buses = m.buses;
+  opt.dds = false;
+  opt.rt.lock_memory = false;
+  opt.control.require_sensors = false;  // no F/T or IMU node in this rig
+  bridge::Bridge br;
+  ASSERT_EQ(br.open(opt), "");
+  br.start();
+  // THEN its self-test names both reels and their latched state ...
+  ASSERT_TRUE(wait_for([&] { return br.latched_text() == "left reel 2 TIMEOUT, right reel 5 TIMEOUT"; }, 10000))
+      << "latched: '" << br.latched_text() << "', state " << control::to_string(br.state()) << ": " << br.reason();
+  // ... and it holds SELF_TEST, never READY, refuses arming and clears nothing on its own.
+  ASSERT_TRUE(br.request(bridge::RtOp::kArm));
+  bool ever_ready = false;
+  const auto hold_end = Clock::now() + std::chrono::milliseconds(1500);
+  while (Clock::now() < hold_end) {
+    ever_ready = ever_ready || br.state() == control::HostState::kReady || br.state() == control::HostState::kArmed;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  EXPECT_FALSE(ever_ready);
+  EXPECT_EQ(br.state(), control::HostState::kSelfTest);
+  EXPECT_NE(std::string(br.reason()).find("latched"), std::string::npos) << br.reason();
+  EXPECT_EQ(br.clears_sent(), 0U);
+  EXPECT_EQ(m.at(0, 2), ReelState::kTimeout);  // the firmware's own state: not cleared
+  EXPECT_EQ(m.at(1, 5), ReelState::kTimeout);
+  EXPECT_EQ(m.at(0, 0), ReelState::kIdle);  // and the refused arm armed nobody
+  EXPECT_EQ(m.at(1, 7), ReelState::kIdle);
+
+  // WHEN the operator clears faults THEN only the two latched reels get ClearFaults (one each,
+  // or a second if the first was lost), they go IDLE and the bridge is READY.
+  ASSERT_TRUE(br.request(bridge::RtOp::kClearFaults));
+  ASSERT_TRUE(wait_for([&] { return br.state() == control::HostState::kReady; }, 5000))
+      << "state " << control::to_string(br.state()) << ": " << br.reason() << " latched '" << br.latched_text() << "'";
+  EXPECT_GE(br.clears_sent(), 2U);
+  EXPECT_LE(br.clears_sent(), 4U);
+  EXPECT_EQ(br.latched(), 0U);
+  EXPECT_EQ(m.at(0, 2), ReelState::kIdle);
+  EXPECT_EQ(m.at(1, 5), ReelState::kIdle);
+  br.stop();
+}
+
+TEST(BridgeSelfTest, ClearFaultsWithNothingLatchedIsARefusalNamingWhy) {
+  UdpMachine m({});
+  bridge::BridgeOptions opt;
+  opt.config_path = mech::default_config_path();
+  opt.buses = m.buses;
+  opt.dds = false;
+  opt.rt.lock_memory = false;
+  opt.control.require_sensors = false;
+  bridge::Bridge br;
+  ASSERT_EQ(br.open(opt), "");
+  br.start();
+  ASSERT_TRUE(wait_for([&] { return br.state() == control::HostState::kReady; }, 10000)) << br.reason();
+  ASSERT_TRUE(br.request(bridge::RtOp::kClearFaults));
+  ASSERT_TRUE(wait_for([&] { return std::string(br.reason()).find("no reel is latched") != std::string::npos; }, 2000))
+      << br.reason();
+  EXPECT_EQ(br.clears_sent(), 0U);
+  EXPECT_EQ(br.state(), control::HostState::kReady);
+  br.stop();
+}
