@@ -26,3 +26,15 @@ if(TARGET cdli-reel AND TARGET cdli-bridge AND TARGET cdli-vem)
   add_dependencies(cdli-launch cdli-sim cdli-reel cdli-vem cdli-bridge)
   cdli_host(cdli-launch)
 endif()
+
+# The live timing figures of issue 8 section 8 (make bench): the bridge with 16 cdli-reel.
+if(TARGET cdli-reel AND TARGET cdli_bridge)
+  add_executable(cdli-live-bench tools/cdli_live_bench.cpp)
+  target_link_libraries(cdli-live-bench PRIVATE cdli_live cdli_bridge cdli_canport)
+  target_compile_definitions(cdli-live-bench PRIVATE
+    CDLI_REEL_BIN="$<TARGET_FILE:cdli-reel>"
+    CDLI_DEFAULT_CONFIG="${CMAKE_SOURCE_DIR}/host/config/cdli.yaml"
+    CDLI_DDS_CONFIG="file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
+  add_dependencies(cdli-live-bench cdli-reel)
+  cdli_host(cdli-live-bench)
+endif()

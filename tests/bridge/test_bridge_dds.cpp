@@ -8,9 +8,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "ContactSet.h"
 #include "cdli/bridge/bridge.hpp"
@@ -198,4 +202,33 @@ TEST(BridgeDds, PollModeTakesTheSameSetsWithoutAWaitset_TheComparison) {
   EXPECT_GE(taken, 40U);
   EXPECT_EQ(wakes, 0U);
   EXPECT_LT(stop_s, 5.0);
+}
+
+// The contact-age statistics (rt::LatencyStats): the published copy is the owner's summary, and
+// its percentiles agree with a brute-force sort of the same samples to the 1 us bin width.
+TEST(BridgeContactAge, PublishedPercentilesMatchABruteForceSortToTheBinWidth) {
+  rt::LatencyStats st;
+  rt::LatencySummary s;
+  EXPECT_FALSE(st.published(s));  // nothing published yet
+  std::vector<double> v;
+  std::uint32_t x = 12345U;
+  for (int i = 0; i < 5000; ++i) {
+    x = x * 1664525U + 1013904223U;  // LCG: a spread of ages 0-2000 us
+    const double us = static_cast<double>(x % 2000000U) * 1e-3;
+    v.push_back(us);
+    st.record(us);
+  }
+  st.publish();
+  ASSERT_TRUE(st.published(s));
+  EXPECT_EQ(s.count, 5000U);
+  std::sort(v.begin(), v.end());
+  for (const auto& [q, got] : {std::pair{0.5, s.p50_us}, std::pair{0.99, s.p99_us}, std::pair{0.999, s.p999_us}}) {
+    const double want = v[static_cast<std::size_t>(std::ceil(q * 5000.0)) - 1U];
+    EXPECT_NEAR(got, want, 1.0) << "q " << q;
+  }
+  EXPECT_DOUBLE_EQ(s.max_us, v.back());
+  // Records after the publication are not seen until the next one.
+  st.record(1.0);
+  ASSERT_TRUE(st.published(s));
+  EXPECT_EQ(s.count, 5000U);
 }

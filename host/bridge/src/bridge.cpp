@@ -219,6 +219,11 @@ void Bridge::stop() {
   if (waiter_) waiter_->stop();  // the DDS thread leaves its wait at once
   if (rt_thread_.joinable()) rt_thread_.join();
   if (dds_thread_.joinable()) dds_thread_.join();
+  if (running_.load()) {
+    // Both writers have stopped: the final figures, not those of up to 100 cycles before.
+    contact_age_.publish();
+    contact_handover_age_.publish();
+  }
   running_ = false;
 }
 
@@ -437,6 +442,15 @@ void Bridge::dds_loop() {
 
 void Bridge::take_inputs() {
   (void)contacts_dds_->poll(*inbox_[0], *inbox_[1]);
+  // The DDS thread's share of the age: publication to the hand-over (the newest set per foot).
+  for (std::size_t f = 0; f < 2; ++f) {
+    const std::uint64_t acc = inbox_[f]->accepted();
+    if (acc == inbox_seen_[f]) continue;
+    inbox_seen_[f] = acc;
+    const std::int64_t age_ns = rt::mono_ns() - inbox_[f]->last_good().stamp_ns;
+    if (age_ns >= 0 && age_ns < 1000000000LL) contact_handover_age_.record(static_cast<double>(age_ns) * 1e-3);
+    if (contact_handover_age_.histogram().count() % 100U == 1U) contact_handover_age_.publish();
+  }
   // Operator commands: authority is checked here, before anything reaches the real-time side.
   std::array<cdli_msg_Command, 8> cmds{};
   const int n = node_->take(dds::Topic::kCommand, cmds.data(), sizeof(cdli_msg_Command), 8);

@@ -109,6 +109,9 @@ class Bridge {
   // Contact-set age when the 1 kHz thread takes it: its stamp (the VEM's CLOCK_MONOTONIC at
   // publication) to the take, so DDS transit + the DDS thread's wait + the hand-over.
   [[nodiscard]] bool contact_age(rt::LatencySummary& s) const { return contact_age_.published(s); }
+  // Its part before the hand-over: the stamp to the DDS thread's offer into the inbox (what the
+  // waitset shortens; published every 100 sets and at stop()).
+  [[nodiscard]] bool contact_handover_age(rt::LatencySummary& s) const { return contact_handover_age_.published(s); }
   // The DDS thread's wake-ups by a sample (waitset mode; 0 in poll mode) and the wait's errors.
   [[nodiscard]] std::uint64_t dds_data_wakes() const { return waiter_ ? waiter_->data_wakes() : 0U; }
   [[nodiscard]] std::uint64_t dds_wait_errors() const { return waiter_ ? waiter_->errors() : 0U; }
@@ -187,6 +190,8 @@ class Bridge {
   std::atomic<std::uint64_t> clears_sent_{0U};
   std::uint32_t clear_countdown_{0U};  // real-time thread only
   rt::LatencyStats contact_age_{};
+  rt::LatencyStats contact_handover_age_{};    // DDS thread
+  std::array<std::uint64_t, 2> inbox_seen_{};  // DDS thread: accepted() at the last look
   std::thread rt_thread_;
   std::thread dds_thread_;
 };
