@@ -127,8 +127,11 @@ struct BusObserver {
   std::array<protocol::E2eStream, 16> hb_stream{};
   std::array<protocol::E2eStream, 16> st_stream{};
   protocol::RxStats rx{};
-  std::array<std::int64_t, 256> sp_stamp_ns{};  // kernel stamp of the newest setpoint frame per seq
-  std::array<int, 16> last_echo{};              // the setpoint seq each reel last reported
+  std::array<std::int64_t, 256> sp_stamp_ns{};    // kernel stamp of the newest setpoint frame per seq
+  std::array<int, 16> last_echo{};                // the setpoint seq each reel last reported
+  std::array<std::int64_t, 16> last_status_ns{};  // per reel: gaps in its status stream on the wire
+  std::uint64_t gaps_over_3ms{0};
+  double max_gap_ms{0.0};
   std::vector<double> rtt_us;
   std::uint64_t setpoints{0}, statuses{0}, dropped{0};
 };
@@ -168,6 +171,15 @@ void observe(BusObserver& o, std::int64_t frame_ns, const cdli::can::Frame& f) {
     protocol::ReelStatus st{};
     if (!protocol::receive(f, o.st_stream[c.node], o.rx, st, node)) return;
     ++o.statuses;
+    // The reel-silent rule is 3 stale cycles at the bridge: a gap over 3 ms here is a reel that
+    // was silent on the wire itself (kernel stamps), whatever the bridge did meanwhile.
+    const std::int64_t prev = o.last_status_ns[c.node];
+    o.last_status_ns[c.node] = frame_ns;
+    if (prev > 0) {
+      const double gap_ms = static_cast<double>(frame_ns - prev) * 1e-6;
+      if (gap_ms > 3.0) ++o.gaps_over_3ms;
+      o.max_gap_ms = std::max(o.max_gap_ms, gap_ms);
+    }
     if (o.last_echo[c.node] == st.setpoint_seq) return;  // not the first status echoing it
     o.last_echo[c.node] = st.setpoint_seq;
     const std::int64_t sent = o.sp_stamp_ns[st.setpoint_seq];
@@ -410,8 +422,11 @@ int main(int argc, char** argv) {
   stop_reels();
 
   std::vector<double> rtt;
-  std::uint64_t sps = 0, sts = 0, rejected = 0, dropped = 0;
+  std::uint64_t sps = 0, sts = 0, rejected = 0, dropped = 0, gaps = 0;
+  double max_gap_ms = 0.0;
   for (BusObserver& o : obs) {
+    gaps += o.gaps_over_3ms;
+    max_gap_ms = std::max(max_gap_ms, o.max_gap_ms);
     rtt.insert(rtt.end(), o.rtt_us.begin(), o.rtt_us.end());
     sps += o.setpoints;
     sts += o.statuses;
@@ -454,6 +469,10 @@ int main(int argc, char** argv) {
       rtt.size(), rtt_p50, rtt_p99, rtt_p999, within_1ms, static_cast<unsigned long long>(sps),
       static_cast<unsigned long long>(sts), static_cast<unsigned long long>(rejected),
       static_cast<unsigned long long>(dropped));
+  std::printf(
+      "  reel status streams on the wire (the 8 reels of L0 and R0): %llu gaps longer than 3 ms (the "
+      "bridge's reel-silent bound), longest %.1f ms\n",
+      static_cast<unsigned long long>(gaps), max_gap_ms);
   if (have_handover) {
     std::printf(
         "  contact-set age at the DDS thread's hand-over (VEM stamp -> inbox): p50 %.0f us, p99 %.0f us, "
@@ -475,11 +494,11 @@ int main(int argc, char** argv) {
                    "\"miss_rate\":%.6f,\"compute_p50_us\":%.0f,\"compute_p99_us\":%.0f,\"compute_p999_us\":%.0f,"
                    "\"jitter_p999_us\":%.0f,\"rtt_samples\":%zu,\"rtt_p50_us\":%.0f,\"rtt_p99_us\":%.0f,"
                    "\"rtt_within_1ms_pct\":%.3f,\"contact_age_p50_us\":%.0f,\"contact_age_p99_us\":%.0f,"
-                   "\"handover_age_p50_us\":%.0f,\"handover_age_p99_us\":%.0f}\n",
+                   "\"handover_age_p50_us\":%.0f,\"handover_age_p99_us\":%.0f,\"status_gaps_over_3ms\":%llu}\n",
                    run_s, rr.fifo ? "true" : "false", state_s[4], hazards, static_cast<unsigned long long>(cs.cycles),
                    static_cast<unsigned long long>(cs.misses), cs.miss_rate(), cs.compute_p50_us, cs.compute_p99_us,
                    cs.compute_p999_us, cs.jitter_p999_us, rtt.size(), rtt_p50, rtt_p99, within_1ms, age.p50_us,
-                   age.p99_us, handover.p50_us, handover.p99_us);
+                   age.p99_us, handover.p50_us, handover.p99_us, static_cast<unsigned long long>(gaps));
       (void)std::fclose(f);
     }
   }
