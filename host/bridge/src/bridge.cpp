@@ -245,7 +245,7 @@ void Bridge::rt_loop() {
     last_wake = wake;
     // Read: operator actions (already authorised by the DDS thread) and the newest contact sets.
     RtOp op{};
-    while (ops_.pop(op)) {
+    while (ops_.pop(op) || ops_local_.pop(op)) {
       note = nullptr;
       switch (op) {
         case RtOp::kEStop:

@@ -115,7 +115,8 @@ int main(int argc, char** argv) {
       if (auto_arm && s == cdli::control::HostState::kReady) (void)bridge.request(cdli::bridge::RtOp::kArm);
       if (auto_arm && s == cdli::control::HostState::kArmed) (void)bridge.request(cdli::bridge::RtOp::kActivate);
     }
-    const cdli::bridge::LatchedReels l = bridge.latched();
+    // What the self-test holds SELF_TEST for (other states have their own hazards and lines).
+    const cdli::bridge::LatchedReels l = s == cdli::control::HostState::kSelfTest ? bridge.latched() : 0U;
     if (l != last_latched) {
       if (l != 0U) {
         std::printf(

@@ -71,7 +71,8 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "usage: cdli-launch [--run-dir DIR] [--udp-base PORT] [--hil INSTANCE] [--duration-s S] [--grace-s S]\n"
                "                   [--scene FILE] [--gait FILE | --gait-speed V] [--fixture hold|active] [--no-vem]\n"
-               "                   [--no-auto-arm | --arm-only] [--no-restart] [--dashboard PATH | --no-dashboard]\n"
+               "                   [--no-auto-arm | --arm-only] [--no-auto-clear] [--no-restart]\n"
+               "                   [--dashboard PATH | --no-dashboard]\n"
                "                   [--dashboard-port N] [--status-every-s S]\n"
                "                   [--sim-arg ARG]... [--bridge-arg ARG]...\n");
   return 2;
@@ -186,6 +187,10 @@ int main(int argc, char** argv) {
   bool auto_arm = true;
   bool restart = true;
   bool arm_only = false;
+  // With --auto-arm or --arm-only the launcher is the operator: reels the bridge's self-test
+  // finds latched at start are cleared by it through the operator's ClearFaults command (signed,
+  // over DDS), reported; --no-auto-clear leaves the bridge in SELF_TEST naming them.
+  bool auto_clear = true;
   bool sim_on = true;
   bool factory_params = false;
   // A DDS domain of its own (the contact topics have no partition): two launches, or a launch
@@ -239,6 +244,8 @@ int main(int argc, char** argv) {
     } else if (a == "--arm-only") {
       arm_only = true;
       auto_arm = false;
+    } else if (a == "--no-auto-clear") {
+      auto_clear = false;
     } else if (a == "--no-restart") {
       restart = false;
     } else if (a == "--dashboard" && has) {
@@ -505,31 +512,65 @@ int main(int argc, char** argv) {
   std::printf("cdli-launch: %zu processes started in %.2f s; Ctrl-C stops them\n", kids.size(), since());
   std::fflush(stdout);
 
-  if (arm_only) {
-    // ARMED and no further: the platforms held at pretension and homed, not ACTIVE.
-    cdli::dds::Node node;
+  // The operator's signed commands over DDS (--arm-only's arm, the start-up clear).
+  cdli::dds::Node node;
+  bool node_ok = false;
+  if (arm_only || (auto_arm && auto_clear)) {
     cdli::dds::NodeOptions no;
     no.domain = static_cast<dds_domainid_t>(domain);
     const std::string ne = node.open(no);
+    node_ok = ne.empty() && node.writer(cdli::dds::Topic::kCommand) > 0;
+    if (!node_ok) std::fprintf(stderr, "cdli-launch: DDS: %s (cannot send the operator's commands)\n", ne.c_str());
+  }
+  std::uint64_t nonce = static_cast<std::uint64_t>(getpid()) << 32U;
+  auto send_command = [&](cdli::dds::CommandOp op) {
+    cdli_msg_Command c{};
+    c.op = static_cast<std::uint8_t>(op);
+    c.platform = 255U;
+    c.node = 255U;
+    c.source = 3U;
+    timespec rt{};
+    (void)clock_gettime(CLOCK_REALTIME, &rt);
+    const std::int64_t now_ns = static_cast<std::int64_t>(rt.tv_sec) * 1000000000LL + rt.tv_nsec;
+    cdli::dds::sign(token, ++nonce, now_ns + 5000000000LL, c);
+    (void)node.write(cdli::dds::Topic::kCommand, &c);
+  };
+  // Until the bridge is first READY: reels latched at start (the bridge prints them) get the
+  // operator's clear faults, at most 5 times, 1 s apart, each reported.
+  const std::string bridge_log = run_dir + "/bridge.log";
+  int start_clears = 0;
+  double last_clear_s = -10.0;
+  bool start_ready = false;
+  auto clear_at_start = [&] {
+    if (start_ready || !auto_clear || !node_ok || start_clears >= 5 || since() - last_clear_s < 1.0) return;
+    std::ifstream f(bridge_log);
+    std::string line, latched;
+    while (std::getline(f, line)) {
+      if (line.rfind("cdli-bridge: READY", 0) == 0) start_ready = true;
+      if (line.rfind("cdli-bridge: self-test: reels latched: ", 0) == 0) latched = line;
+      if (line.rfind("cdli-bridge: no reel latched", 0) == 0) latched.clear();
+    }
+    if (start_ready || latched.empty()) return;
+    send_command(cdli::dds::CommandOp::kClearFaults);
+    ++start_clears;
+    last_clear_s = since();
+    std::printf("cdli-launch: %.3f s: %s -> clear faults sent as the operator (%d; --no-auto-clear to stop there)\n",
+                since(), latched.c_str(), start_clears);
+    std::fflush(stdout);
+  };
+  if (arm_only) {
+    // ARMED and no further: the platforms held at pretension and homed, not ACTIVE.
     bool armed = false;
-    if (!ne.empty()) {
-      std::fprintf(stderr, "cdli-launch: DDS: %s (cannot arm)\n", ne.c_str());
-    } else {
-      (void)node.writer(cdli::dds::Topic::kCommand);
-      const std::string bl = run_dir + "/bridge.log";
-      const bool ready = wait_for([&] { return file_has(bl, "cdli-bridge: READY"); }, 30.0);
-      std::uint64_t nonce = static_cast<std::uint64_t>(getpid()) << 32U;
+    if (node_ok) {
+      const std::string bl = bridge_log;
+      const bool ready = wait_for(
+          [&] {
+            clear_at_start();
+            return file_has(bl, "cdli-bridge: READY");
+          },
+          30.0);
       while (ready && !armed && g_stop == 0 && since() < 60.0) {
-        cdli_msg_Command c{};
-        c.op = static_cast<std::uint8_t>(cdli::dds::CommandOp::kArm);
-        c.platform = 255U;
-        c.node = 255U;
-        c.source = 3U;
-        timespec rt{};
-        (void)clock_gettime(CLOCK_REALTIME, &rt);
-        const std::int64_t now_ns = static_cast<std::int64_t>(rt.tv_sec) * 1000000000LL + rt.tv_nsec;
-        cdli::dds::sign(token, ++nonce, now_ns + 5000000000LL, c);
-        (void)node.write(cdli::dds::Topic::kCommand, &c);
+        send_command(cdli::dds::CommandOp::kArm);
         // One command, then time for the whole sequence (clear, arm, pretension, homing): a
         // repeated arm restarts it.
         armed = wait_for([&] { return file_has(bl, "cdli-bridge: ARMED"); }, 15.0);
@@ -558,6 +599,7 @@ int main(int argc, char** argv) {
   while (g_stop == 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     reap(true);
+    if (auto_arm) clear_at_start();
     bridge_tail.each([&](const std::string& line) {
       const std::string p = "cdli-bridge: ";
       if (line.rfind(p, 0) != 0) return;

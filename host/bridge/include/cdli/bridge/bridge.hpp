@@ -13,6 +13,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -91,8 +92,13 @@ class Bridge {
   void stop();
   [[nodiscard]] bool running() const { return running_.load(); }
 
-  // From any non-real-time thread: queue an operator action (false when the queue is full).
-  bool request(RtOp op) { return ops_.push(op); }
+  // From any non-real-time thread: queue an operator action (false when the queue is full). The
+  // callers serialise on a mutex of their own (the queue has one producer); the real-time thread
+  // only pops, never locks. The DDS thread's verified commands have a queue of their own.
+  bool request(RtOp op) {
+    const std::lock_guard<std::mutex> lock(request_mu_);
+    return ops_local_.push(op);
+  }
   // Observation (any thread).
   [[nodiscard]] control::HostState state() const { return static_cast<control::HostState>(state_.load()); }
   bool take_hazard(HazardEvent& e) { return hazards_.pop(e); }
@@ -157,7 +163,9 @@ class Bridge {
   std::unique_ptr<dds::Verifier> verifier_;
   std::array<std::unique_ptr<haptics::ContactInbox>, 2> inbox_{};
 
-  rt::SpscQueue<RtOp, 16> ops_{};
+  rt::SpscQueue<RtOp, 16> ops_{};        // DDS thread -> real-time thread
+  rt::SpscQueue<RtOp, 16> ops_local_{};  // request() -> real-time thread
+  std::mutex request_mu_;
   rt::SpscQueue<HazardEvent, 64> hazards_{};
   rt::SpscQueue<HazardEvent, 64> hazard_events_dds_{};
   rt::SpscQueue<cdli_msg_PlatformState, 16> pub_platform_{};
