@@ -35,9 +35,15 @@ bool finite_nonneg(float x) {
 // loop (80 us) and the 300 Hz derivative filter; the phase lost at the closed-loop frequency of the
 // stiffest cable (0.5 m, 1.7x wc) must stay below ~40 deg, so wc <= 0.35 / t_delay, t_delay the
 // delay of the sampling plus the current loop. At 5 kHz (t_delay 0.38 ms) the 70 Hz target fits;
-// at 1 kHz (1.58 ms) wc is capped at 220 rad/s (35 Hz). The integral zero sits at wc / 8, slow
-// enough not to eat the phase margin, fast enough to remove the friction error left by the
-// feed-forward within ~20 ms.
+// at 1 kHz (1.58 ms) wc is capped at 220 rad/s (35 Hz).
+// Against a MOVING far end (the platform) the reel must also be a passive port: the energy the
+// attachment point puts in over a cycle must be >= 0 at every frequency, or eight reels pump a
+// platform's oscillation however its own loop is tuned. The tension deviation for a far-end motion
+// d is m s^2 d / (1 + Kp + Kd s + Ki / s + m s^2 / k) (force domain): the integral term turns its
+// mass-like response into negative damping (m s^3 / Ki, phase -90 deg) below Ki / Kp, so the
+// integral zero sits at wc / 160 (about 0.4 Hz): it still removes the static error the
+// proportional gain leaves (friction / (1 + Kp), under 1 N) within a second.
+// ReelOnPlant.AgainstASwayingFarEndTheTrackingReelIsPassiveAtEveryFrequency checks it on the plant.
 namespace {
 constexpr float kDesignLength_m = 1.5F;
 constexpr float kDesignEA_N = 150.0e3F;
@@ -45,7 +51,7 @@ constexpr float kDesignBandwidth_Hz = 70.0F;
 constexpr float kDesignZeta = 0.7F;
 constexpr float kDelayPhaseBudget_rad = 0.35F;
 constexpr float kCurrentLoopDelay_s = 1.0F / (kTwoPi * 2000.0F);
-constexpr float kIntegralRatio = 8.0F;
+constexpr float kIntegralRatio = 160.0F;  // see above: passivity against a moving far end
 }  // namespace
 
 ControlParams default_control_params(float loop_rate_Hz, float cable_length_m) {

@@ -22,14 +22,19 @@ struct ControlParams {
   // Feedback (current per newton of tension error). Defaults: see the derivation in
   // tension_control.cpp (kDesign*): closed-loop 70 Hz, zeta 0.7, on a 1.5 m cable.
   float kp_A_per_N{0.12125F};
-  float ki_A_per_Ns{7.0644F};
+  float ki_A_per_Ns{0.35322F};
   float kd_As_per_N{4.0901e-4F};  // damping of the reel-mass / cable-spring resonance
   float d_filter_cutoff_Hz{300.0F};
   float d_setpoint_weight{1.0F};  // 1: derivative of the error; 0: of the measurement only
-  // Feed-forward gains (0 = off, 1 = full model).
+  // Feed-forward gains (0 = off, 1 = full model). The friction and inertia terms act on the
+  // encoder's speed and acceleration estimates, which lag (a 30 Hz triple pole): compensating the
+  // reel's own friction and mass with a lagging estimate makes the reel feed energy into the
+  // platform at 5-25 Hz (measured on the plant: -51 N s/m of equivalent damping with both at 1).
+  // Off, the friction damps the platform; a quarter of the inertia keeps the reel passive
+  // (+5 N s/m worst, 2-40 Hz) while halving the tension dip when the platform accelerates.
   float ff_static_gain{1.0F};
-  float ff_inertia_gain{1.0F};
-  float ff_friction_gain{1.0F};
+  float ff_inertia_gain{0.25F};
+  float ff_friction_gain{0.0F};
   float max_current_A{16.0F};
   // Model used by the feed-forward (REFERENCE-MACHINE.md).
   float drum_radius_m{0.030F};

@@ -185,3 +185,66 @@ FWTEST(ReelOnPlant, RandomSetpointsAndGainsNeverExceedTheCurrentOrLengthLimits) 
   FW_EXPECT_LE(worst_A, 16.0);
   FW_EXPECT(runs_outside > 0U);  // the length property was exercised, not vacuous
 }
+
+namespace {
+// Energy the attachment point puts into the reel over whole cycles of a sway of amp_m at hz,
+// about a tracked 300 N, as an equivalent damping c = W / (pi w A^2) per cycle [N s/m]: > 0 the
+// reel absorbs energy (passive), < 0 it feeds the platform. The oracle is the plant's truth: the
+// cable tension times the far end's speed, integrated tick by tick.
+double equivalent_damping_Nspm(double hz, double amp_m, bool seed_era_gains) {
+  PlantRig r(200U);
+  if (seed_era_gains) {
+    // The feed-forward of the whole reel model (friction and inertia from the encoder's speed
+    // and acceleration estimates) and the integral zero at wc / 8: what shipped before.
+    r.heartbeats();
+    r.param(36U, 0.0F);  // the stored gains as they are (design length 1.5 m: the schedule's own)
+    r.param(2U, 20.0F * r.reel.params().control.ki_A_per_Ns);
+    r.param(5U, 1.0F);
+    r.param(6U, 1.0F);
+    r.run_s(0.01);
+  }
+  r.arm_home_track(300.0F);
+  r.run_s(0.2);
+  r.start_sway(amp_m, hz);
+  const double dt_s = 200e-6;
+  const double w = 6.283185307179586 * hz;
+  const auto settle = static_cast<std::uint32_t>((0.1 + 2.0 / hz) / dt_s);
+  const auto cycles = static_cast<std::uint32_t>(hz < 5.0 ? 2.0 : 6.0);
+  const auto measure = static_cast<std::uint32_t>(static_cast<double>(cycles) / hz / dt_s + 0.5);
+  for (std::uint32_t k = 0U; k < settle; ++k) r.tick();
+  double work_J = 0.0;
+  for (std::uint32_t k = 0U; k < measure; ++k) {
+    r.tick();
+    work_J += r.plant.tension_N() * r.plant.far_end_rate_mps() * dt_s;
+  }
+  if (static_cast<int>(r.reel.state()) != kActive) return -1e9;  // a trip is no passivity
+  return work_J / (static_cast<double>(cycles) * 3.141592653589793 * w * amp_m * amp_m);
+}
+}  // namespace
+
+// GIVEN the reel tracking a constant tension WHEN the platform sways the cable's far end at
+// 2-40 Hz, 0.2 and 2 mm THEN the reel absorbs energy at every frequency: it is a passive port,
+// so eight of them cannot drive a platform's oscillation. The seed-era feed-forward fails this
+// (its friction and inertia compensation act on speed and acceleration estimates that lag by a
+// 30 Hz triple pole): the check can fail, and did (the pitch oscillation of the loaded platform).
+FWTEST(ReelOnPlant, AgainstASwayingFarEndTheTrackingReelIsPassiveAtEveryFrequency) {
+  const double hzs[] = {2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 40.0};
+  const double amps_m[] = {0.0002, 0.002};
+  double worst_Nspm = 1e9;
+  for (const double a : amps_m) {
+    for (const double f : hzs) {
+      const double c = equivalent_damping_Nspm(f, a, false);
+      worst_Nspm = (c < worst_Nspm) ? c : worst_Nspm;
+    }
+  }
+  double seed_worst_Nspm = 1e9;
+  const double seed_hzs[] = {5.0, 10.0, 20.0};
+  for (const double f : seed_hzs) {
+    const double c = equivalent_damping_Nspm(f, 0.0005, true);
+    seed_worst_Nspm = (c < seed_worst_Nspm) ? c : seed_worst_Nspm;
+  }
+  FW_NOTE("worst_equivalent_damping_Nspm", worst_Nspm);
+  FW_NOTE("seed_era_worst_equivalent_damping_Nspm", seed_worst_Nspm);
+  FW_EXPECT(worst_Nspm > 1.0);
+  FW_EXPECT(seed_worst_Nspm < 0.0);
+}

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "cdli/sil/sil.hpp"
@@ -78,10 +79,14 @@ TEST(SilLoop, GivenVemAndWalkerInTheLoopWhenRunTwiceWithOneSeedThenBitIdentical)
   }
 }
 
-sil::SilSummary run_free(double inertia_scale, double duration_s) {
+sil::SilSummary run_free(double inertia_scale, double duration_s, bool seed_era_reels = false) {
   sil::SilConfig cfg;
   cfg.duration_s = duration_s;
   cfg.controller.platform.inertia_compensation_scale = inertia_scale;
+  if (seed_era_reels) {
+    cfg.reel_ff_friction_gain = 1.0;
+    cfg.reel_ff_inertia_gain = 1.0;
+  }
   auto s = make(cfg);
   EXPECT_TRUE(s);
   if (!s) return {};
@@ -90,8 +95,7 @@ sil::SilSummary run_free(double inertia_scale, double duration_s) {
 }
 
 // GIVEN the real host, no foot and no contact (every DOF null force) WHEN the machine is ACTIVE
-// THEN both platforms stay ACTIVE, under control, with every cable in [tau_min, tau_max]: the
-// shipped share of inertia compensation (0.5, 30 Hz) leaves the loop the mass it needs.
+// THEN both platforms stay ACTIVE, under control, with every cable in [tau_min, tau_max].
 TEST(SilLoop, GivenNoFootWhenActiveWithTheShippedCompensationThenBothPlatformsStayActiveWithinLimits) {
   const sil::SilSummary sum =
       run_free(control::PlatformControllerConfig{}.inertia_compensation_scale, 0.5 + 1.5 * kScale);
@@ -100,35 +104,63 @@ TEST(SilLoop, GivenNoFootWhenActiveWithTheShippedCompensationThenBothPlatformsSt
   EXPECT_TRUE(sum.all_within_limits);
 }
 
-// The oracle for the test above (it can fail): the seed's full compensation cancels the plate's
-// mass, and the same free platform is lost within a fraction of a second.
-TEST(SilLoop, GivenFullInertiaCompensationWhenActiveWithNoFootThenTheHostLosesThePlatform) {
-  const sil::SilSummary sum = run_free(1.0, 0.5 + 0.5 * kScale);
+// The seed's full inertia compensation (1) cancels the plate's own mass: the null-force loop is
+// then stable only if the reels are passive ports (docs/reel-control.md). With the passive reels
+// the free platform stays ACTIVE; with the seed-era reel feed-forward (friction and inertia from
+// lagging speed and acceleration estimates, active at 5-25 Hz) the same platform is lost.
+TEST(SilLoop, GivenFullInertiaCompensationWhenActiveWithNoFootThenPassiveReelsHoldThePlatform) {
+  const sil::SilSummary sum = run_free(1.0, 1.5);
+  EXPECT_EQ(sum.loop.host_state, "ACTIVE");
+  EXPECT_EQ(sum.reels_active, 16);
+}
+
+TEST(SilLoop, GivenFullInertiaCompensationAndTheSeedEraReelFeedForwardThenTheHostLosesThePlatform) {
+  const sil::SilSummary sum = run_free(1.0, 1.5, true);
   EXPECT_NE(sum.loop.host_state, "ACTIVE");
 }
 
-// The closed-loop figures (issue 7 section 7). DISABLED: with the host controller as of this
-// commit, a free or loaded platform does not stay ACTIVE: within ~0.1 s of ACTIVE the platform
-// oscillates (the inertia compensation (1) from the IMU cancels the platform's own mass, so the
-// null-force loop has no mass left to be stable with behind the reels' lag), a firmware reel
-// latches cable-cut (a tension collapse under command) and the host stops that platform
-// (SAFE_STOP, hazards reel-fault + dkp + otd + workspace). The asserts are the figures as
-// specified; enable them once the controller holds a platform (see docs/sil.md).
-TEST(SilLoop, DISABLED_RigidFloorUnderOnePointOneBodyWeightPenetratesAtMostTwoMillimetres) {
+// The closed-loop figure of issue 7 section 7 for a rigid floor: 1.1 BW of the 67 kg walker
+// (723 N) on the left platform, applied over 0.2 s (3.6 kN/s, a person shifting onto one foot),
+// held for 1 s; the penetration is the plant's (the sole below the floor). The passive reels are
+// what makes this hold (docs/reel-control.md): the oracle below runs the seed-era reel
+// feed-forward on the same load and loses the platform.
+sil::SilConfig rigid_floor_config(double ramp_s) {
   sil::SilConfig cfg;
   cfg.scene_file = std::string(CDLI_SCENE_DIR) + "/floor.yaml";
   cfg.duration_s = 1.5;
   cfg.foot_wrench_G[0](2) = -1.1 * 67.0 * 9.80665;
   cfg.foot_wrench_from_s = 0.3;
-  auto s = make(cfg);
+  cfg.foot_wrench_ramp_s = ramp_s;
+  return cfg;
+}
+
+TEST(SilLoop, RigidFloorUnderOnePointOneBodyWeightPenetratesAtMostTwoMillimetres) {
+  auto s = make(rigid_floor_config(0.2));
   ASSERT_TRUE(s);
   s->run();
   const auto& sum = s->summary();
+  std::printf("[ figure   ] rigid floor, 1.1 BW over 0.2 s: max penetration %.2f mm, mean %.2f mm, force %.0f N\n",
+              sum.loop.max_penetration_m[0] * 1e3, sum.loop.mean_penetration_m[0] * 1e3,
+              sum.loop.max_contact_force_N[0]);
   EXPECT_EQ(sum.loop.host_state, "ACTIVE");
+  EXPECT_EQ(sum.reels_active, 16);
   EXPECT_GT(sum.loop.max_contact_force_N[0], 700.0);
   EXPECT_LE(sum.loop.max_penetration_m[0], 0.002);
 }
 
+TEST(SilLoop, RigidFloorWithTheSeedEraReelFeedForwardLosesTheLoadedPlatform) {
+  sil::SilConfig cfg = rigid_floor_config(0.2);
+  cfg.reel_ff_friction_gain = 1.0;
+  cfg.reel_ff_inertia_gain = 1.0;
+  auto s = make(cfg);
+  ASSERT_TRUE(s);
+  s->run();
+  EXPECT_NE(s->summary().loop.host_state, "ACTIVE");
+}
+
+// DISABLED: the 60 s walk does not stay ACTIVE yet (docs/sil.md, "What is not met"): within
+// 2.5-4.5 s a reel latches on a slack cable or an over-speed when a platform accelerates at
+// toe-off or lands. The asserts are the figures as specified.
 TEST(SilLoop, DISABLED_WalkSixtySecondsOverTheDemoScene) {
   auto s = make(walk_config(60.0));
   ASSERT_TRUE(s);

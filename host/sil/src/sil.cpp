@@ -928,6 +928,10 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
       fw::ParamStore ps(n->storage, fw::kReelParamsVersion);
       fw::ReelParams p{};
       p.control = fw::default_control_params(1.0e6F / static_cast<float>(cfg.fw_period_us));
+      if (std::isfinite(cfg.reel_ff_friction_gain))
+        p.control.ff_friction_gain = static_cast<float>(cfg.reel_ff_friction_gain);
+      if (std::isfinite(cfg.reel_ff_inertia_gain))
+        p.control.ff_inertia_gain = static_cast<float>(cfg.reel_ff_inertia_gain);
       p.safety.tension_min_N = static_cast<float>(im->machine.tension_min_N);
       p.safety.tension_max_N = static_cast<float>(im->machine.tension_max_N);
       p.pretension_N = static_cast<float>(im->machine.tension_min_N);

@@ -18,6 +18,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -69,6 +70,10 @@ struct SilConfig {
   double plant_step_s{1.0e-4};
   bool sensor_noise{true};
   bool reel_friction{true};  // false: frictionless reels (experiments: what the friction costs)
+  // The reel firmware's friction and inertia feed-forward gains (NaN: the firmware's defaults);
+  // 1 and 1 is the seed-era reel that feeds energy into the platform (docs/reel-control.md).
+  double reel_ff_friction_gain{std::numeric_limits<double>::quiet_NaN()};
+  double reel_ff_inertia_gain{std::numeric_limits<double>::quiet_NaN()};
   // A constant foot wrench per platform, in G_g about the F/T origin (the load of the static
   // tests; the walker replaces it when it runs), applied from foot_wrench_from_s on.
   std::array<mech::Wrench, 2> foot_wrench_G{mech::Wrench::Zero(), mech::Wrench::Zero()};
