@@ -550,3 +550,56 @@ TEST(Stick, StaticFrictionHoldsTheSoleWithinTheConeAndSlidesBeyondIt) {
   EXPECT_FALSE(o3.sliding);
   EXPECT_NEAR(o3.h_stick_G(0), -(rigid_floor().mu_s * 500.0 - cfg.stick.kp(0) * 0.001), 1e-6);
 }
+
+namespace {
+// One cycle of a foot whose leg pulls up 30 N (it decelerates the landing foot) over a sole set
+// at `depth_m`, the platform moving along z at `vz`: does the selection count it as a push?
+bool pushes_when_landing(double depth_m, double vz) {
+  FootHaptics foot(0);
+  ContactSet s = sole_set(rigid_floor(), depth_m);
+  s.seq = 1;
+  PlatformState st;
+  st.v_G = Vec3(0.0, 0.0, vz);
+  st.h_a_PF(2) = 30.0;  // the foot's action on the platform: upward, a pull
+  return foot.step(0.0, &s, st, Vec6::Zero(), 1e-3).selection.pushing;
+}
+}  // namespace
+
+// GIVEN a sole touching a rigid floor while its leg still pulls (negative push) WHEN it moves
+// into the floor THEN it counts as pushing (admittance on the normal at the impact, not the
+// floor's stiffness rendered in impedance behind the loop delay); at rest, or still in the
+// VEM's contact margin, the push rule alone decides (not pushing).
+TEST(Geometry, AnImpactCountsAsAPushOnlyWhenTouchingAndMovingIn) {
+  EXPECT_TRUE(pushes_when_landing(0.001, -0.5));
+  EXPECT_TRUE(pushes_when_landing(0.0, -0.06));     // just above approach_enter_m_s
+  EXPECT_FALSE(pushes_when_landing(0.0, -0.04));    // just below it
+  EXPECT_FALSE(pushes_when_landing(0.001, 0.0));    // at rest: the pull lifts the foot
+  EXPECT_FALSE(pushes_when_landing(0.001, 0.5));    // leaving the floor
+  EXPECT_FALSE(pushes_when_landing(-0.004, -0.5));  // 4 mm above: still in the margin
+}
+
+// The option blend_into_admittance = false: directions entering admittance take it in the switch
+// cycle (no blend rendering the impedance law there), and the transfer term still keeps the
+// output continuous: each step is at most its release rate (20 N per 1 ms) plus the PD's change.
+TEST(Hybrid, WithoutTheBlendIntoAdmittanceTheSwitchIsImmediateAndStillContinuous) {
+  HybridGains gains;
+  gains.blend_into_admittance = false;
+  HybridController hc(gains);
+  HybridInput in;
+  in.h_a_G(2) = -600.0;
+  in.h_r_G(2) = 600.0;
+  in.pose_err_G(2) = 0.002;
+  Vec6 adm;
+  adm << 0, 0, 1, 1, 1, 0;
+  double max_step = 0.0, prev = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    in.Pi_G = k < 200 ? Mat6::Zero() : Mat6(adm.asDiagonal());
+    const HybridOutput o = hc.step(in);
+    if (k == 200) {
+      EXPECT_DOUBLE_EQ(o.Pi_eff(2, 2), 1.0);
+    }
+    if (k > 150) max_step = std::max(max_step, std::abs(o.h_o_ft_G(2) - prev));
+    prev = o.h_o_ft_G(2);
+  }
+  EXPECT_LT(max_step, gains.xfer_rate_N_s * 1e-3 + 5.0);
+}

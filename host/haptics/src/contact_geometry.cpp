@@ -121,7 +121,8 @@ void case_matrices(const Contacts& c, const GeometryConfig& cfg, Selection& s) {
   }
 }
 
-Selection ContactGeometry::select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q) {
+Selection ContactGeometry::select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q,
+                                  bool approaching) {
   Selection s;
   case_matrices(c, cfg_, s);
   // The push-direction rule: the component of the foot's force against the object's normal.
@@ -129,9 +130,9 @@ Selection ContactGeometry::select(const Contacts& c, const Material& m, const Wr
   if (c.count == 0) {
     pushing_ = false;
   } else if (pushing_) {
-    pushing_ = push_N > cfg_.push_exit_N;
+    pushing_ = approaching || push_N > cfg_.push_exit_N;
   } else {
-    pushing_ = push_N > cfg_.push_enter_N;
+    pushing_ = approaching || push_N > cfg_.push_enter_N;
   }
   s.pushing = pushing_;
   if (!pushing_) {

@@ -61,9 +61,17 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
     }
     proxy_.on_set(contacts_, set_.object_id, p_at, Q_at);
   }
-  o.selection = geometry_.select(contacts_, set_.material, st.h_a_PF, st.Q);
-  o.fop = fop_.solve(contacts_, o.selection, set_.material.mu_s, st.h_a_PF);
   const Penetrations pen = proxy_.update(contacts_, st.p_G, st.Q, st.v_G, st.w_G, st.a_G, st.dw_G);
+  bool approaching = false;
+  for (int k = 0; k < contacts_.count; ++k) {
+    const ContactPoint& cp = contacts_.points[static_cast<std::size_t>(k)];
+    if (pen[static_cast<std::size_t>(k)].signed_m >= -cfg_.geometry.approach_gap_m) {
+      const Vec3 v_point_G = st.v_G + st.w_G.cross(st.Q * cp.q_PF);
+      approaching = approaching || (-(st.Q * cp.n_PF).dot(v_point_G) > cfg_.geometry.approach_enter_m_s);
+    }
+  }
+  o.selection = geometry_.select(contacts_, set_.material, st.h_a_PF, st.Q, approaching);
+  o.fop = fop_.solve(contacts_, o.selection, set_.material.mu_s, st.h_a_PF);
   o.hdr = render(contacts_, set_.material, o.fop, pen, cfg_.hdr);
 
   const Mat6 Qo = block_rotation(st.Q);

@@ -73,7 +73,10 @@ HybridOutput HybridController::step(const HybridInput& in) {
     i_wr_ += into_imp * (last_u_ - imp(in.Pi_G));
     i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
     i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
-    pi_from_ = pi_eff_;
+    // Directions entering admittance take it at once (the transfer term already keeps the output
+    // continuous there): blending them would leave the impedance law rendering the rigid object's
+    // stiffness h_r behind the loop delay for blend_s, the impact the switch is there to avoid.
+    pi_from_ = g_.blend_into_admittance ? pi_eff_ : Mat6(pi_eff_ + 0.5 * (into_adm + into_adm.transpose()));
     pi_target_ = in.Pi_G;
     blend_t_ = 0.0;
   } else {

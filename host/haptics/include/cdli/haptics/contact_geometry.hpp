@@ -24,6 +24,12 @@ struct GeometryConfig {
   // exceeds enter, and stops pushing when it falls under exit (so the class does not chatter).
   double push_enter_N{10.0};
   double push_exit_N{4.0};
+  // An impact counts as a push too: a sole point within approach_gap_m of the surface (or in it)
+  // moving into the object faster than approach_enter_m_s. Otherwise a landing foot, which its
+  // leg decelerates (it pulls), meets the floor under impedance control and a rigid floor's
+  // stiffness behind the loop delay throws it back up before its weight arrives.
+  double approach_gap_m{0.0};
+  double approach_enter_m_s{0.05};
   // The mean normal counts as the sole normal z_PF (the seed's cases 2 and 3) within this.
   double sole_normal_tol{1e-6};
 };
@@ -50,8 +56,9 @@ void case_matrices(const Contacts& c, const GeometryConfig& cfg, Selection& out)
 class ContactGeometry {
  public:
   explicit ContactGeometry(GeometryConfig cfg = {}) : cfg_(cfg) {}
-  // h_a_PF: the foot's action on the platform at the F/T origin; Q: G_PF -> G_g.
-  Selection select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q);
+  // h_a_PF: the foot's action on the platform at the F/T origin; Q: G_PF -> G_g; approaching:
+  // the sole is landing on the object (see GeometryConfig::approach_gap_m), so it pushes.
+  Selection select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q, bool approaching = false);
   void reset() { pushing_ = false; }
   [[nodiscard]] const GeometryConfig& config() const { return cfg_; }
 

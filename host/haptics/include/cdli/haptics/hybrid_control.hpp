@@ -47,15 +47,16 @@ struct HybridGains {
   // a 330 rad/s damper behind the reels' few ms: unstable, docs/control.md). The measured action
   // -h_a does the same without a loop: the position controller G_cp is left with the residual
   // only, so its gains are set by the plate's mass and the delay, not by the load.
-  double adm_action_ff{1.0};     // share of -h_a fed forward in admittance directions
-  double adm_h_p_scale{0.0};     // share of h_p in admittance directions (the seed: 1)
-  double k_h{0.05};              // anti-stick gain
-  double blend_s{0.02};          // class-switch blend
-  double switch_threshold{0.2};  // change of an entry of Pi_G that is a class switch
-  double xfer_rate_N_s{2.0e4};   // release rate of the bumpless-transfer term, forces
-  double xfer_rate_Nm_s{2.0e3};  // and moments
-  double release_N{10.0};        // foot force under which the foot has let go (F/T noise 0.5 N)
-  double release_tau_s{0.02};    // the wrench integrators bleed off with this once released
+  double adm_action_ff{1.0};         // share of -h_a fed forward in admittance directions
+  double adm_h_p_scale{0.0};         // share of h_p in admittance directions (the seed: 1)
+  double k_h{0.05};                  // anti-stick gain
+  double blend_s{0.02};              // class-switch blend
+  bool blend_into_admittance{true};  // false: directions entering admittance switch at once
+  double switch_threshold{0.2};      // change of an entry of Pi_G that is a class switch
+  double xfer_rate_N_s{2.0e4};       // release rate of the bumpless-transfer term, forces
+  double xfer_rate_Nm_s{2.0e3};      // and moments
+  double release_N{10.0};            // foot force under which the foot has let go (F/T noise 0.5 N)
+  double release_tau_s{0.02};        // the wrench integrators bleed off with this once released
   Vec6 release_damping{(Vec6() << 250.0, 250.0, 250.0, 5.0, 5.0, 5.0).finished()};  // N·s/m, N·m·s/rad
   Vec6 out_max{(Vec6() << 3000.0, 3000.0, 3000.0, 400.0, 400.0, 400.0).finished()};
   // The platform's centre of mass in G_PF (REFERENCE-MACHINE: 0.04 m below the F/T origin).
