@@ -25,7 +25,8 @@ if(TARGET cdli_plant)
   target_include_directories(test_bridge_selftest PRIVATE ${CMAKE_SOURCE_DIR}/tests/control
     ${CMAKE_SOURCE_DIR}/tests/firmware ${CMAKE_SOURCE_DIR}/boards/linux)
   cdli_host(test_bridge_selftest)
-  gtest_discover_tests(test_bridge_selftest TEST_PREFIX "bridge." PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  gtest_discover_tests(test_bridge_selftest TEST_PREFIX "bridge." PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")
 endif()
 
 if(CDLI_SANITIZE)

@@ -21,6 +21,7 @@
 #include "can/can_backends.hpp"
 #include "cdli/bridge/bridge.hpp"
 #include "cdli/control/reel_link.hpp"
+#include "cdli/dds/node.hpp"
 #include "cdli/protocol/protocol.hpp"
 #include "common.hpp"
 #include "fw_machine.hpp"
@@ -214,11 +215,18 @@ TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesRea
   m.prev_alive = false;
   ASSERT_TRUE(wait_for([&] { return m.at(0, 2) == ReelState::kTimeout && m.at(1, 5) == ReelState::kTimeout; }, 5000));
 
-  // WHEN a new bridge starts on the same buses.
+  // WHEN a new bridge starts on the same buses (its DDS side in a partition of this test's own,
+  // watched by a SafetyEvent reader as the dashboard's).
+  const std::string machine_name = "selftest-" + std::to_string(getpid());
+  dds::Node watcher;
+  dds::NodeOptions wo;
+  wo.machine = machine_name;
+  ASSERT_EQ(watcher.open(wo), "");
+  ASSERT_GT(watcher.reader(dds::Topic::kSafetyEvent), 0);
   bridge::BridgeOptions opt;
   opt.config_path = mech::default_config_path();
   opt.buses = m.buses;
-  opt.dds = false;
+  opt.machine = machine_name;
   opt.rt.lock_memory = false;
   opt.control.require_sensors = false;  // no F/T or IMU node in this rig
   bridge::Bridge br;
@@ -227,6 +235,17 @@ TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesRea
   // THEN its self-test names both reels and their latched state ...
   ASSERT_TRUE(wait_for([&] { return br.latched_text() == "left reel 2 TIMEOUT, right reel 5 TIMEOUT"; }, 10000))
       << "latched: '" << br.latched_text() << "', state " << control::to_string(br.state()) << ": " << br.reason();
+  // ... and says so in a SafetyEvent (compact: L2T = left reel 2 TIMEOUT) ...
+  std::string event_text;
+  ASSERT_TRUE(wait_for(
+      [&] {
+        std::array<cdli_msg_SafetyEvent, 8> ev{};
+        const int n = watcher.take(dds::Topic::kSafetyEvent, ev.data(), sizeof(cdli_msg_SafetyEvent), 8);
+        for (int i = 0; i < n; ++i) event_text = ev[static_cast<std::size_t>(i)].text;
+        return !event_text.empty();
+      },
+      10000));
+  EXPECT_EQ(event_text, "self-test holds, clear faults to release: L2T R5T");
   // ... and it holds SELF_TEST, never READY, refuses arming and clears nothing on its own.
   ASSERT_TRUE(br.request(bridge::RtOp::kArm));
   bool ever_ready = false;

@@ -517,6 +517,35 @@ void Bridge::publish_outputs(std::uint32_t tick, std::uint32_t& event_seq) {
     rs.head.reels = {8, 8, rs.entries.data(), false};
     (void)node_->write(dds::Topic::kReelStates, &rs.head);
   }
+  // The self-test's latched reels, once per change, for the dashboard's event log (compact: the
+  // text holds 96 characters; L2T = left reel 2 TIMEOUT, F FAULT, E ESTOP).
+  const LatchedReels held = state() == control::HostState::kSelfTest ? latched() : 0U;
+  if (held != event_latched_) {
+    event_latched_ = held;
+    if (held != 0U) {
+      cdli_msg_SafetyEvent ev{};
+      ev.stamp_ns = rt::mono_ns();
+      ev.seq = event_seq++;
+      ev.source = 0;
+      ev.severity = 1;
+      ev.platform = 255;
+      ev.reel = 255;
+      std::string t = "self-test holds, clear faults to release:";
+      for (int p = 0; p < 2; ++p) {
+        for (int n = 0; n < 8; ++n) {
+          const std::uint8_t ls = latched_state(held, p, n);
+          if (ls == 0U) continue;
+          t += p == 0 ? " L" : " R";
+          t += static_cast<char>('0' + n);
+          t += ls == static_cast<std::uint8_t>(protocol::ReelState::kTimeout) ? 'T'
+               : ls == static_cast<std::uint8_t>(protocol::ReelState::kFault) ? 'F'
+                                                                              : 'E';
+        }
+      }
+      (void)std::snprintf(ev.text, sizeof(ev.text), "%s", t.c_str());
+      (void)node_->write(dds::Topic::kSafetyEvent, &ev);
+    }
+  }
   HazardEvent e{};
   while (hazard_events_dds_.pop(e)) {
     cdli_msg_SafetyEvent ev{};

@@ -200,6 +200,7 @@ class Bridge {
   rt::LatencyStats contact_age_{};
   rt::LatencyStats contact_handover_age_{};    // DDS thread
   std::array<std::uint64_t, 2> inbox_seen_{};  // DDS thread: accepted() at the last look
+  LatchedReels event_latched_{0U};             // DDS thread: the last SafetyEvent's latched set
   std::thread rt_thread_;
   std::thread dds_thread_;
 };
