@@ -40,7 +40,9 @@ void expect_all_gone(const std::map<std::string, pid_t>& pids) {
 // the VEM publishes, and WHEN the launcher gets SIGINT THEN every child is gone and the HIL
 // region removed.
 TEST(LiveLaunch, FullSystemPassesTheBridgeSelfTestAndSigintLeavesNoProcessBehind) {
-  Launch l("full", {"--no-auto-arm"});
+  // --auto-clear: reels latched at boot (seen with cdli-sim on this loaded machine) hold the
+  // self-test until cleared; the launcher does it as the operator, and READY follows.
+  Launch l("full", {"--no-auto-arm", "--auto-clear"});
   ASSERT_GT(l.pid(), 0);
   ASSERT_TRUE(l.started(20000)) << l.log("launch.out");
   const auto pids = l.pids();

@@ -71,7 +71,7 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "usage: cdli-launch [--run-dir DIR] [--udp-base PORT] [--hil INSTANCE] [--duration-s S] [--grace-s S]\n"
                "                   [--scene FILE] [--gait FILE | --gait-speed V] [--fixture hold|active] [--no-vem]\n"
-               "                   [--no-auto-arm | --arm-only] [--no-auto-clear] [--no-restart]\n"
+               "                   [--no-auto-arm | --arm-only] [--auto-clear | --no-auto-clear] [--no-restart]\n"
                "                   [--dashboard PATH | --no-dashboard]\n"
                "                   [--dashboard-port N] [--status-every-s S]\n"
                "                   [--sim-arg ARG]... [--bridge-arg ARG]...\n");
@@ -187,10 +187,10 @@ int main(int argc, char** argv) {
   bool auto_arm = true;
   bool restart = true;
   bool arm_only = false;
-  // With --auto-arm or --arm-only the launcher is the operator: reels the bridge's self-test
-  // finds latched at start are cleared by it through the operator's ClearFaults command (signed,
-  // over DDS), reported; --no-auto-clear leaves the bridge in SELF_TEST naming them.
-  bool auto_clear = true;
+  // With --auto-arm or --arm-only (or --auto-clear) the launcher is the operator: reels the
+  // bridge's self-test finds latched at start are cleared by it through the operator's ClearFaults
+  // command (signed, over DDS), reported; --no-auto-clear leaves the bridge in SELF_TEST naming them.
+  int auto_clear_opt = -1;  // -1: with the arming modes, 0 never, 1 always
   bool sim_on = true;
   bool factory_params = false;
   // A DDS domain of its own (the contact topics have no partition): two launches, or a launch
@@ -245,7 +245,9 @@ int main(int argc, char** argv) {
       arm_only = true;
       auto_arm = false;
     } else if (a == "--no-auto-clear") {
-      auto_clear = false;
+      auto_clear_opt = 0;
+    } else if (a == "--auto-clear") {
+      auto_clear_opt = 1;
     } else if (a == "--no-restart") {
       restart = false;
     } else if (a == "--dashboard" && has) {
@@ -515,7 +517,8 @@ int main(int argc, char** argv) {
   // The operator's signed commands over DDS (--arm-only's arm, the start-up clear).
   cdli::dds::Node node;
   bool node_ok = false;
-  if (arm_only || (auto_arm && auto_clear)) {
+  const bool auto_clear = auto_clear_opt < 0 ? (auto_arm || arm_only) : auto_clear_opt == 1;
+  if (arm_only || auto_clear) {
     cdli::dds::NodeOptions no;
     no.domain = static_cast<dds_domainid_t>(domain);
     const std::string ne = node.open(no);
@@ -599,7 +602,7 @@ int main(int argc, char** argv) {
   while (g_stop == 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     reap(true);
-    if (auto_arm) clear_at_start();
+    clear_at_start();
     bridge_tail.each([&](const std::string& line) {
       const std::string p = "cdli-bridge: ";
       if (line.rfind(p, 0) != 0) return;
