@@ -109,7 +109,7 @@ TEST(SilLoop, GivenNoFootWhenActiveWithTheShippedCompensationThenBothPlatformsSt
 // the free platform stays ACTIVE; with the seed-era reel feed-forward (friction and inertia from
 // lagging speed and acceleration estimates, active at 5-25 Hz) the same platform is lost.
 TEST(SilLoop, GivenFullInertiaCompensationWhenActiveWithNoFootThenPassiveReelsHoldThePlatform) {
-  const sil::SilSummary sum = run_free(1.0, 1.5);
+  const sil::SilSummary sum = run_free(1.0, 0.5 + 1.0 * kScale);
   EXPECT_EQ(sum.loop.host_state, "ACTIVE");
   EXPECT_EQ(sum.reels_active, 16);
 }
@@ -127,7 +127,7 @@ TEST(SilLoop, GivenFullInertiaCompensationAndTheSeedEraReelFeedForwardThenTheHos
 sil::SilConfig rigid_floor_config(double ramp_s) {
   sil::SilConfig cfg;
   cfg.scene_file = std::string(CDLI_SCENE_DIR) + "/floor.yaml";
-  cfg.duration_s = 1.5;
+  cfg.duration_s = 0.5 + 1.0 * kScale;  // ASan: held 0.25 s instead of 1 s
   cfg.foot_wrench_G[0](2) = -1.1 * 67.0 * 9.80665;
   cfg.foot_wrench_from_s = 0.3;
   cfg.foot_wrench_ramp_s = ramp_s;
@@ -150,6 +150,7 @@ TEST(SilLoop, RigidFloorUnderOnePointOneBodyWeightPenetratesAtMostTwoMillimetres
 
 TEST(SilLoop, RigidFloorWithTheSeedEraReelFeedForwardLosesTheLoadedPlatform) {
   sil::SilConfig cfg = rigid_floor_config(0.2);
+  cfg.duration_s = 1.5;  // the seed-era reels lose it at ~1.1 s
   cfg.reel_ff_friction_gain = 1.0;
   cfg.reel_ff_inertia_gain = 1.0;
   auto s = make(cfg);
