@@ -235,17 +235,19 @@ TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesRea
   // THEN its self-test names both reels and their latched state ...
   ASSERT_TRUE(wait_for([&] { return br.latched_text() == "left reel 2 TIMEOUT, right reel 5 TIMEOUT"; }, 10000))
       << "latched: '" << br.latched_text() << "', state " << control::to_string(br.state()) << ": " << br.reason();
-  // ... and says so in a SafetyEvent (compact: L2T = left reel 2 TIMEOUT) ...
+  // ... and says so in a SafetyEvent per change (compact: L2T = left reel 2 TIMEOUT; the first
+  // may name one reel if the other's status came a cycle later) ...
+  const std::string want = "self-test holds, clear faults to release: L2T R5T";
   std::string event_text;
-  ASSERT_TRUE(wait_for(
+  EXPECT_TRUE(wait_for(
       [&] {
         std::array<cdli_msg_SafetyEvent, 8> ev{};
         const int n = watcher.take(dds::Topic::kSafetyEvent, ev.data(), sizeof(cdli_msg_SafetyEvent), 8);
         for (int i = 0; i < n; ++i) event_text = ev[static_cast<std::size_t>(i)].text;
-        return !event_text.empty();
+        return event_text == want;
       },
-      10000));
-  EXPECT_EQ(event_text, "self-test holds, clear faults to release: L2T R5T");
+      10000))
+      << "last event: '" << event_text << "'";
   // ... and it holds SELF_TEST, never READY, refuses arming and clears nothing on its own.
   ASSERT_TRUE(br.request(bridge::RtOp::kArm));
   bool ever_ready = false;
