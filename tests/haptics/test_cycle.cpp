@@ -603,3 +603,25 @@ TEST(Hybrid, WithoutTheBlendIntoAdmittanceTheSwitchIsImmediateAndStillContinuous
   }
   EXPECT_LT(max_step, gains.xfer_rate_N_s * 1e-3 + 5.0);
 }
+
+// GIVEN a heel-first landing: two contact points on the heel line (case 2), 2 mm into a rigid
+// floor, the sole moving in at 1 m/s WHEN the foot cycle renders the floor THEN the reaction's
+// moment about the F/T origin in the free rotation (about the line, y here) is not rendered: the
+// reaction acts in the directions the contact constrains (Pi_o, (9)) only. The HDR's reaction
+// does carry that moment (0.13 m times its normal force), so the check can fail.
+TEST(Geometry, ALineContactsReactionIsNotRenderedInTheFreeRotationAboutTheLine) {
+  FootHaptics foot(0);
+  ContactSet s = sole_set(rigid_floor(), 0.002);
+  s.points[0] = s.points[2];  // the heel corners (-0.13, -+0.05)
+  s.points[1] = s.points[3];
+  s.count = 2;
+  s.seq = 1;
+  PlatformState st;
+  st.v_G = Vec3(0.0, 0.0, -1.0);
+  const FootCycleOutput& o = foot.step(0.0, &s, st, Vec6::Zero(), 1e-3);
+  ASSERT_EQ(o.selection.contact_case, 2);
+  ASSERT_TRUE(o.selection.pushing);                             // the impact counts as a push
+  EXPECT_GT(std::abs(o.hdr.h_r_PF(4)), 10.0);                   // the reaction's moment about y
+  EXPECT_EQ(o.selection.classes[3], ControlClass::kNullForce);  // rotation about x_c, the line
+  EXPECT_LT(std::abs(o.hybrid.h_o_ft_G(4)), 1.0);
+}

@@ -153,7 +153,15 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   in.pose_err_G = o.pose_err_G;
   in.twist_err_G = twist_d_G * o.vem.motion_scale - twist;
   in.h_p_G = Qo * o.hdr.h_p_PF;
-  in.h_r_G = Qo * o.hdr.h_r_PF + o.h_stick_G;
+  // The reaction is rendered in the directions the contact constrains (Pi_o, (9)) only. Its
+  // moments are about the F/T origin: for a line or point contact the reaction has a moment about
+  // the origin in the free rotation (about the line), which the null-force law would otherwise
+  // render. At a heel-first landing that was 120-200 N m of pitch from the floor's impact
+  // damping, the plate slapped down at 6 rad/s and the transfer into admittance carried it on.
+  // (Not pushing, the contact is eliminated and Pi_o is zero: the reaction is then rendered as it
+  // is, so a foot resting on the floor below the push threshold still meets it.)
+  const Wrench h_r_G = Qo * o.hdr.h_r_PF;
+  in.h_r_G = (o.selection.pushing ? Wrench(o.selection.Pio_G * h_r_G) : h_r_G) + o.h_stick_G;
   in.h_a_G = Qo * st.h_a_PF;
   in.Q = st.Q;
   in.dt_s = dt_s;
