@@ -57,7 +57,7 @@ int usage(const char* why) {
                "  enable [--arm-only]          arm both platforms, then activate once armed (needs the token)\n"
                "  disable                      controlled stop (no token)\n"
                "  estop                        emergency stop (no token)\n"
-               "  clear                        clear faults and re-arm (needs the token)\n"
+               "  clear                        clear latched reel faults; arming is then enable (needs the token)\n"
                "  params get|set|save NODE NAME [VALUE]   a reel's parameter; NODE is L0..L7 or R0..R7\n"
                "  info                         firmware version, config hash, last reset cause and watchdog counters "
                "of every reel\n"
