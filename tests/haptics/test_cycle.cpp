@@ -71,14 +71,23 @@ TEST(VemWatchdog, SilentVemHoldsAStandingPerson) {
   EXPECT_FALSE(foot.watchdog().reset(1.6));  // refused while the VEM is silent
 }
 
-TEST(Hybrid, ClassSwitchDoesNotMakeTheWrenchJump) {
-  HybridController hc;
+namespace {
+// A foot pushing 600 N on a rigid floor, 2 mm into it: the impedance and the admittance law
+// differ by ~600 N in z; `adm` selects the sole's admittance DOFs (z and both tilts).
+HybridInput pushing_on_the_floor(Vec6& adm) {
   HybridInput in;
   in.h_a_G(2) = -600.0;
   in.h_r_G(2) = 600.0;
   in.pose_err_G(2) = 0.002;
-  Vec6 adm;
   adm << 0, 0, 1, 1, 1, 0;
+  return in;
+}
+}  // namespace
+
+TEST(Hybrid, ClassSwitchDoesNotMakeTheWrenchJump) {
+  HybridController hc;
+  Vec6 adm;
+  HybridInput in = pushing_on_the_floor(adm);
   double max_step = 0.0, prev = 0.0;
   double max_step_back = 0.0;
   for (int k = 0; k < 600; ++k) {
@@ -585,12 +594,8 @@ TEST(Hybrid, WithoutTheBlendIntoAdmittanceTheSwitchIsImmediateAndStillContinuous
   HybridGains gains;
   gains.blend_into_admittance = false;
   HybridController hc(gains);
-  HybridInput in;
-  in.h_a_G(2) = -600.0;
-  in.h_r_G(2) = 600.0;
-  in.pose_err_G(2) = 0.002;
   Vec6 adm;
-  adm << 0, 0, 1, 1, 1, 0;
+  HybridInput in = pushing_on_the_floor(adm);
   double max_step = 0.0, prev = 0.0;
   for (int k = 0; k < 400; ++k) {
     in.Pi_G = k < 200 ? Mat6::Zero() : Mat6(adm.asDiagonal());
