@@ -178,3 +178,36 @@ TEST(SilLoop, DISABLED_WalkSixtySecondsOverTheDemoScene) {
   EXPECT_LE(L.swing_h_a_rms_N[0], 20.0);
   EXPECT_LE(L.swing_h_a_rms_N[1], 20.0);
 }
+
+// The report's per-contact trace (the seed's Fig. 13-15 for the simulated walk) against the
+// foot's force: in stance the FOP distributes the measured action over the contacts, so the sum of
+// their |Gamma_a,i| is the foot's force at the plant (the truth; the F/T reads it with 0.5 N of
+// noise), up to the small tangential parts; the cone condition is a cosine.
+TEST(SilLoop, GivenTheWalkTracedThenThePerContactForcesAddUpToTheFootsForce) {
+  sil::SilConfig cfg = walk_config(0.9 + 0.6 * kScale);
+  cfg.trace_every_ms = 1;
+  auto s = make(cfg);
+  ASSERT_TRUE(s);
+  s->run();
+  int loaded = 0, matched = 0;
+  double worst_rel = 0.0;
+  for (const sil::TraceRow& r : s->trace()) {
+    for (std::size_t k = 0; k < 2; ++k) {
+      double sum_N = 0.0;
+      for (std::size_t i = 0; i < 8; ++i) {
+        sum_N += r.gamma_a_N[k][i];
+        EXPECT_LE(std::abs(r.cone_cos[k][i]), 1.0F + 1e-6F);
+      }
+      const double f_N = std::hypot(r.force_N[3 * k], r.force_N[3 * k + 1], r.force_N[3 * k + 2]);
+      if (r.stance[k] < 0.5F || f_N < 200.0 || sum_N < 1.0) continue;
+      ++loaded;
+      const double rel = std::abs(sum_N - f_N) / f_N;
+      worst_rel = std::max(worst_rel, rel);
+      matched += rel < 0.05 ? 1 : 0;
+    }
+  }
+  std::printf("[ figure   ] per-contact trace: %d loaded samples, %d within 5 %% of the foot's force, worst %.3f\n",
+              loaded, matched, worst_rel);
+  EXPECT_GT(loaded, 100);
+  EXPECT_GE(matched, loaded * 9 / 10);
+}

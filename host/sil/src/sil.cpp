@@ -538,6 +538,16 @@ struct Sil::Impl {
           row.h_r_N[i] = mc ? static_cast<float>(mc->platform(k).output().h_r_G(a)) : 0.0F;
         }
         row.stance[ku] = (walking && wout.foot[ku].stance) ? 1.0F : 0.0F;
+        if (mc) {
+          const haptics::FootCycleOutput& fo = mc->platform(k).haptics().output();
+          for (std::size_t i = 0; i < 8U; ++i) {
+            const bool in = static_cast<int>(i) < fo.fop.count;
+            row.gamma_r_N[ku][i] = in ? static_cast<float>(fo.hdr.gamma_r_PF[i].norm()) : 0.0F;
+            row.gamma_a_N[ku][i] = in ? static_cast<float>(fo.fop.gamma_a_PF[i].norm()) : 0.0F;
+            row.cone_cos[ku][i] = in ? static_cast<float>(fo.fop.cone_cos[i]) : 1.0F;
+            row.gamma_f_N[ku][i] = in ? static_cast<float>(fo.hdr.gamma_f_PF[i].norm()) : 0.0F;
+          }
+        }
       }
       for (int a = 0; a < 3; ++a) row.avatar_m[static_cast<std::size_t>(a)] = static_cast<float>(wout.hip_world(a));
       trace.push_back(row);

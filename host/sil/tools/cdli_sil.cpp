@@ -62,7 +62,7 @@ json fault_json(const cdli::sil::FaultOutcome& o) {
               {"max_tension_N", o.max_tension_N}};
 }
 
-std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli::sil::SilSummary& s,
+std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli::sil::SilSummary& s, double bw_N,
                   std::vector<std::pair<std::string, std::string>>& figs) {
   using cdli::util::Plot;
   using cdli::util::Series;
@@ -131,6 +131,38 @@ std::string plots(const std::string& dir, const cdli::sil::Sil& sil, const cdli:
     }
     err += cdli::util::render_png(p, dir + "/fig12_reaction_wrench.png");
     figs.emplace_back("fig12_reaction_wrench.png", "Seed Fig. 12 for the simulated walk: the reaction wrench");
+  }
+  {
+    // The seed's Fig. 13-15 for the simulated walk, per foot and merged contact point.
+    Plot f13 = plot("Fig. 13 (simulated walk): contact reaction forces |G_r,i| / body weight", "t [s]", "|G_r,i| / BW");
+    Plot f14 = plot("Fig. 14 (simulated walk): friction-cone condition -n^T G_a,i / |G_a,i| (slip below cos alpha)",
+                    "t [s]", "cos of the force's angle to -n");
+    Plot f15 = plot("Fig. 15 (simulated walk): friction force |G_f,i|", "t [s]", "N");
+    for (int k = 0; k < 2; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      for (std::size_t i = 0; i < 4U; ++i) {
+        const std::string name = std::string(k == 0 ? "left" : "right") + " contact " + std::to_string(i);
+        f13.series.push_back(mk(name, t, col([&](const auto& r) { return r.gamma_r_N[ku][i] / bw_N; })));
+        std::vector<double> tx, cy;
+        for (const auto& r : tr) {
+          if (r.gamma_a_N[ku][i] > 1e-3F) {
+            tx.push_back(r.t_s);
+            cy.push_back(static_cast<double>(r.cone_cos[ku][i]));
+          }
+        }
+        Series pts = mk(name, tx, cy);
+        pts.style = "points pt 7 ps 0.4";
+        f14.series.push_back(pts);
+        f15.series.push_back(mk(name, t, col([&](const auto& r) { return r.gamma_f_N[ku][i]; })));
+      }
+    }
+    f14.extra.push_back("set yrange [0.5:1.02]");
+    err += cdli::util::render_png(f13, dir + "/fig13_contact_forces.png");
+    figs.emplace_back("fig13_contact_forces.png", "Seed Fig. 13 for the simulated walk: per-contact reaction forces");
+    err += cdli::util::render_png(f14, dir + "/fig14_friction_cone.png");
+    figs.emplace_back("fig14_friction_cone.png", "Seed Fig. 14 for the simulated walk: the friction-cone condition");
+    err += cdli::util::render_png(f15, dir + "/fig15_friction_force.png");
+    figs.emplace_back("fig15_friction_force.png", "Seed Fig. 15 for the simulated walk: per-contact friction forces");
   }
   {
     Plot p = plot("Platform trajectories (truth) and the walker's desired foot positions", "t [s]", "position [m]");
@@ -306,7 +338,7 @@ static int run(int argc, char** argv) {
                   {"faults", faults}};
   std::ofstream(out_dir + "/summary.json") << j.dump(2) << "\n";
   std::vector<std::pair<std::string, std::string>> figs;
-  const std::string perr = plots(out_dir, *sil, s, figs);
+  const std::string perr = plots(out_dir, *sil, s, cfg.body_mass_kg * 9.80665, figs);
   if (!perr.empty()) std::cerr << "cdli-sil: plots: " << perr << "\n";
   std::ofstream html(out_dir + "/index.html");
   html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>cdli-sil report</title></head><body>\n"

@@ -123,6 +123,12 @@ struct TraceRow {
   std::array<float, 6> h_r_N;     // the host's rendered reaction force (HDR), G_g
   std::array<float, 2> stance;    // 1 in stance
   std::array<float, 3> avatar_m;  // the avatar's hip in the world
+  // Per foot and merged contact (the seed's Fig. 13-15): |Gamma_r,i| (HDR reaction), |Gamma_a,i|
+  // (the FOP's share of the foot's action), its cone condition -n^T G / |G|, |Gamma_f,i| (friction).
+  std::array<std::array<float, 8>, 2> gamma_r_N;
+  std::array<std::array<float, 8>, 2> gamma_a_N;
+  std::array<std::array<float, 8>, 2> cone_cos;
+  std::array<std::array<float, 8>, 2> gamma_f_N;
 };
 
 // The closed-loop figures (issue 7 section 7), from the plant's truth unless said otherwise.
