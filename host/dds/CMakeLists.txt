@@ -9,3 +9,7 @@ target_include_directories(cdli_dds PUBLIC include)
 target_include_directories(cdli_dds SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(cdli_dds PUBLIC cdli_machine_idl CycloneDDS::ddsc PRIVATE OpenSSL::Crypto)
 cdli_host(cdli_dds)
+# The machine's partition set-up alone (header only), for the contact topics in host/haptics too.
+add_library(cdli_dds_partition INTERFACE)
+target_include_directories(cdli_dds_partition INTERFACE include)
+target_link_libraries(cdli_dds_partition INTERFACE CycloneDDS::ddsc)

@@ -23,5 +23,5 @@ add_library(cdli_haptics STATIC
 target_include_directories(cdli_haptics PUBLIC include)
 # The generated ContactSet.h as a system header: it is idlc's, not ours to lint.
 target_include_directories(cdli_haptics SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(cdli_haptics PUBLIC Eigen3::Eigen cdli_contact_idl CycloneDDS::ddsc)
+target_link_libraries(cdli_haptics PUBLIC Eigen3::Eigen cdli_contact_idl CycloneDDS::ddsc PRIVATE cdli_dds_partition)
 cdli_host(cdli_haptics)

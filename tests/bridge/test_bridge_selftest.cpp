@@ -18,13 +18,13 @@
 #include <thread>
 #include <vector>
 
-#include "can/can_backends.hpp"
 #include "cdli/bridge/bridge.hpp"
 #include "cdli/control/reel_link.hpp"
 #include "cdli/dds/node.hpp"
 #include "cdli/protocol/protocol.hpp"
 #include "common.hpp"
 #include "fw_machine.hpp"
+#include "reel_link_rig.hpp"
 
 using namespace cdli;
 using namespace cdli::protocol;
@@ -32,20 +32,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-struct MemRig {
-  std::unique_ptr<can::CanPort> host;
-  std::unique_ptr<can::CanPort> bus;
-  control::ReelLink link;
-  explicit MemRig(const std::string& spec)
-      : host(can::open_port(spec).port),
-        bus(can::open_port(spec).port),
-        link(*host, control::ReelLinkConfig{0, 0, 4, true, false, 0x1234}) {}
-  template <typename T>
-  void send(const T& m, std::uint8_t node, std::uint16_t epoch) {
-    can::Frame f;
-    ASSERT_TRUE(encode(m, node, epoch, f).ok());
-    ASSERT_EQ(bus->send(f), can::PortStatus::kOk);
-  }
+struct MemRig : bridge_test::ReelLinkRig {
+  using ReelLinkRig::ReelLinkRig;
   void heartbeat(std::uint8_t node, ReelState s, std::uint8_t seq) {
     NodeHeartbeat hb{};
     hb.epoch = static_cast<std::uint16_t>(0x7100U + node);

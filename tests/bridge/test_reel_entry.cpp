@@ -8,10 +8,10 @@
 
 #include <memory>
 
-#include "can/can_backends.hpp"
 #include "cdli/bridge/reel_entry.hpp"
 #include "cdli/control/reel_link.hpp"
 #include "cdli/protocol/protocol.hpp"
+#include "reel_link_rig.hpp"
 
 using namespace cdli;
 using namespace cdli::protocol;
@@ -20,20 +20,8 @@ namespace {
 
 constexpr std::uint16_t kReelEpoch = 0x7100;
 
-struct Rig {
-  std::unique_ptr<can::CanPort> host;
-  std::unique_ptr<can::CanPort> bus;  // the reels and every other sender
-  control::ReelLink link;
-  explicit Rig(const std::string& spec)
-      : host(can::open_port(spec).port),
-        bus(can::open_port(spec).port),
-        link(*host, control::ReelLinkConfig{0, 0, 4, true, false, 0x1234}) {}
-  template <typename T>
-  void send(const T& m, std::uint8_t node, std::uint16_t epoch) {
-    can::Frame f;
-    ASSERT_TRUE(encode(m, node, epoch, f).ok());
-    ASSERT_EQ(bus->send(f), can::PortStatus::kOk);
-  }
+struct Rig : bridge_test::ReelLinkRig {
+  using ReelLinkRig::ReelLinkRig;
   void heartbeat(std::uint8_t node, std::uint8_t seq, std::uint16_t host_timeouts = 0) {
     NodeHeartbeat hb{};
     hb.fw_version = 0x000100U;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cdli/dds/node.hpp"
 
+#include "cdli/dds/partition.hpp"
+
 #include <dds/ddsi/ddsi_cdrstream.h>
 
 #include <cstring>
@@ -73,16 +75,8 @@ std::string Node::open(const NodeOptions& opt) {
     return std::string("dds_create_participant: ") + dds_strretcode(participant_) +
            " (is CYCLONEDDS_URI a readable config? the repo's is scripts/cyclonedds-loopback.xml)";
   }
-  partition_ = "cdli/" + opt.machine;
-  const char* parts[] = {partition_.c_str()};
-  dds_qos_t* pq = dds_create_qos();
-  dds_qset_partition(pq, 1, parts);
-  publisher_ = dds_create_publisher(participant_, pq, nullptr);
-  subscriber_ = dds_create_subscriber(participant_, pq, nullptr);
-  dds_delete_qos(pq);
-  if (publisher_ < 0 || subscriber_ < 0) {
-    return std::string("dds_create_publisher/subscriber: ") + dds_strretcode(publisher_ < 0 ? publisher_ : subscriber_);
-  }
+  partition_ = machine_partition(opt.machine);
+  if (std::string e = create_partitioned(participant_, partition_, publisher_, subscriber_); !e.empty()) return e;
   for (std::size_t i = 0; i < kTopics; ++i) {
     dds_qos_t* q = make_qos(kTable[i]);
     topic_[i] = dds_create_topic(participant_, kTable[i].type, kTable[i].name, q, nullptr);

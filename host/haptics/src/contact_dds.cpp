@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cdli/haptics/contact_dds.hpp"
 
+#include "cdli/dds/partition.hpp"
+
 #include <dds/ddsi/ddsi_cdrstream.h>
 
 #include <chrono>
@@ -65,18 +67,9 @@ bool ContactDds::open(dds_domainid_t domain, bool publisher, bool subscriber, st
     error = std::string("dds_create_participant: ") + dds_strretcode(participant_);
     return false;
   }
-  partition_ = "cdli/" + machine;
-  const char* parts[] = {partition_.c_str()};
-  dds_qos_t* pq = dds_create_qos();
-  dds_qset_partition(pq, 1, parts);
-  publisher_ = dds_create_publisher(participant_, pq, nullptr);
-  subscriber_ = dds_create_subscriber(participant_, pq, nullptr);
-  dds_delete_qos(pq);
-  if (publisher_ < 0 || subscriber_ < 0) {
-    error =
-        std::string("dds_create_publisher/subscriber: ") + dds_strretcode(publisher_ < 0 ? publisher_ : subscriber_);
-    return false;
-  }
+  partition_ = dds::machine_partition(machine);
+  error = dds::create_partitioned(participant_, partition_, publisher_, subscriber_);
+  if (!error.empty()) return false;
   dds_qos_t* cq = dds_create_qos();
   dds_qset_reliability(cq, DDS_RELIABILITY_BEST_EFFORT, 0);
   dds_qset_history(cq, DDS_HISTORY_KEEP_LAST, 4);
