@@ -587,6 +587,76 @@ TEST(Geometry, AnImpactCountsAsAPushOnlyWhenTouchingAndMovingIn) {
   EXPECT_FALSE(pushes_when_landing(-0.004, -0.5));  // 4 mm above: still in the margin
 }
 
+// GIVEN a foot pushing 200 N on a sole set still in the VEM's margin (5 mm above the floor) WHEN
+// the selection runs THEN it is no push (the foot falls onto the floor under null-force control,
+// not held in the air in admittance); touching, it is. Once pushing, a gap inside release_gap_m
+// (a foot thrown up a few mm by its impact, or a late VEM's stale gap) keeps the push; past it,
+// or with a NaN depth, the push ends.
+TEST(Geometry, AFootPushesOnlyOnceItTouchesAndTheReleaseHasHysteresis) {
+  {
+    FootHaptics foot(0);
+    ContactSet s = sole_set(rigid_floor(), -0.005);
+    s.seq = 1;
+    PlatformState st;
+    st.h_a_PF(2) = -200.0;
+    EXPECT_FALSE(foot.step(0.0, &s, st, Vec6::Zero(), 1e-3).selection.pushing);
+    ContactSet t = sole_set(rigid_floor(), 0.0005);
+    t.seq = 2;
+    EXPECT_TRUE(foot.step(1e-3, &t, st, Vec6::Zero(), 1e-3).selection.pushing);
+  }
+  ContactGeometry g;
+  const Contacts c = to_contacts(sole_set(rigid_floor()));
+  Wrench push = Wrench::Zero();
+  push(2) = -200.0;
+  const Mat3 I = Mat3::Identity();
+  const double rel = g.config().release_gap_m;
+  EXPECT_FALSE(g.select(c, rigid_floor(), push, I, false, -0.001).pushing);  // 1 mm above: not yet
+  EXPECT_TRUE(g.select(c, rigid_floor(), push, I, false, 0.0).pushing);      // touching
+  EXPECT_TRUE(g.select(c, rigid_floor(), push, I, false, -0.9 * rel).pushing);
+  EXPECT_FALSE(g.select(c, rigid_floor(), push, I, false, -1.1 * rel).pushing);
+  EXPECT_FALSE(g.select(c, rigid_floor(), push, I, false, -0.001).pushing);  // must touch again
+  EXPECT_TRUE(g.select(c, rigid_floor(), push, I, false, 0.002).pushing);
+  EXPECT_FALSE(g.select(c, rigid_floor(), push, I, false, std::nan("")).pushing);
+  EXPECT_TRUE(g.select(c, rigid_floor(), push, I).pushing);  // no depth given: touching
+}
+
+// GIVEN a stance sole stuck to the floor (a 3 mm stretch of the static-friction spring, 500 N of
+// push) carried back by the washout's belt at 0.8 m/s, the platform exactly at the belt's twist
+// WHEN the cycles run THEN the passivity observer leaves the output alone: the virtual floor
+// moves with the belt, so the port's power in the virtual world is zero, while in the lab the
+// same force and velocity would show it delivering over 10 W, which an observer on the lab
+// twist damps (the platform then drags behind the belt, the spring stretches to the cone). The
+// oracle is the same foot without the observer.
+TEST(Passivity, TheObserverJudgesTheStanceFootInTheVirtualWorldNotInTheLab) {
+  FootCycleConfig on;
+  FootCycleConfig off;
+  off.passivity_on = false;
+  FootHaptics a(0, on);
+  FootHaptics b(0, off);
+  Vec6 belt = Vec6::Zero();
+  belt(0) = -0.8;
+  PlatformState st;
+  st.h_a_PF(2) = -500.0;
+  const double dt = 1e-3;
+  double lab_power_W = 0.0;
+  std::uint32_t seq = 0;
+  for (int k = 0; k < 300; ++k) {
+    const double t = k * dt;
+    ContactSet s = sole_set(rigid_floor(), 0.0005);
+    s.seq = ++seq;
+    const ContactSet* sp = k % 10 == 0 ? &s : nullptr;
+    if (k == 1) st.p_G.x() += 0.003;  // the anchor is set at k = 0: a 3 mm stretch from now on
+    st.v_G = belt.head<3>();
+    const FootCycleOutput oa = a.step(t, sp, st, belt, dt);
+    const FootCycleOutput ob = b.step(t, sp, st, belt, dt);
+    ASSERT_TRUE(oa.selection.pushing);
+    ASSERT_LT((oa.h_o_cm_G - ob.h_o_cm_G).norm(), 1e-9 * (1.0 + ob.h_o_cm_G.norm())) << "k " << k;
+    if (k > 10) lab_power_W = std::max(lab_power_W, oa.hybrid.h_o_ft_G.head<3>().dot(st.v_G));
+    st.p_G += st.v_G * dt;
+  }
+  EXPECT_GT(lab_power_W, 10.0);
+}
+
 // The option blend_into_admittance = false: directions entering admittance take it in the switch
 // cycle (no blend rendering the impedance law there), and the transfer term still keeps the
 // output continuous: each step is at most its release rate (20 N per 1 ms) plus the PD's change.

@@ -7,6 +7,7 @@
 // an allocation-free step.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -483,6 +484,95 @@ TEST(Walker, StanceWrenchIsTheGaitWrenchRotatedByThePlatform) {
   EXPECT_GT(checked, 1000);
 }
 
+// GIVEN a stance foot whose platform is h above the ground it expects WHEN the walker steps
+// THEN its wrench is the gait's scaled by the leg's unloading, 1 - K (h - tol) / push clamped to
+// [0, 1] (by hand): full on the ground and within the tolerance, zero once the leg is extended
+// past its preload, so a foot thrown off the floor does not push the platform back down.
+TEST(Walker, AStanceLegUnloadsWhenTheSoleIsAboveTheGround) {
+  const GaitSource g = file_source();
+  WalkerConfig cfg;
+  cfg.start_ramp_s = 0.0;
+  cfg.transition_s = 0.0;
+  Eigen::Isometry3d wfl = Eigen::Isometry3d::Identity();
+  wfl.translation() = Vec3(0.0, 0.0, -kGround);
+  for (double h : {0.0, 0.002, 0.004, 0.01, 0.05}) {
+    Walker w(cfg, g);
+    std::array<PlatformKinematics, 2> pk{};
+    for (auto& p : pk) p.pose.p = Vec3(0.1, 0.0, kGround + h);
+    int checked = 0, unloaded = 0;
+    for (int i = 0; i < 1200; ++i) {
+      const double t = i * 1e-3;
+      const WalkerOutput o = w.step(t, pk, wfl, flat, 1e-3);
+      for (int k = 0; k < 2; ++k) {
+        const FootOutput& f = o.foot[static_cast<std::size_t>(k)];
+        if (!f.stance) continue;
+        const Wrench gait = g.h_a_PF(k, g.double_support_start_s() + t);
+        const double push = std::max(-gait(2), 1.0);
+        const double c = std::clamp(1.0 - cfg.leg_K_N_m * std::max(h - cfg.leg_contact_tol_m, 0.0) / push, 0.0, 1.0);
+        ASSERT_LT((f.wrench_G - c * gait).norm(), 1e-9 * (1.0 + gait.norm())) << "h " << h << " t " << t;
+        EXPECT_NEAR(f.leg_contact, c, 1e-12);
+        ++checked;
+        if (c < 1.0) ++unloaded;
+      }
+    }
+    EXPECT_GT(checked, 1000);
+    if (h <= cfg.leg_contact_tol_m) {
+      EXPECT_EQ(unloaded, 0) << h;
+    }
+    if (h >= 0.05) {
+      EXPECT_EQ(unloaded, checked) << h;  // 30 kN/m x 48 mm is above any gait force
+    }
+  }
+}
+
+namespace {
+// The swing's last desired orientation before each landing of either foot, over `periods`, with
+// the landing's world x.
+struct Landing {
+  Mat3 Q;
+  double world_x;
+};
+std::vector<Landing> landing_orientations(const TerrainHeight& terrain, double periods) {
+  WalkerConfig cfg;
+  PerfectRig rig(file_source(), cfg, terrain);
+  std::vector<Landing> out;
+  std::array<Landing, 2> last{Landing{Mat3::Identity(), 0.0}, Landing{Mat3::Identity(), 0.0}};
+  std::array<bool, 2> in_swing{false, false};
+  const int n = static_cast<int>(std::lround(periods * rig.gait.period_s() / rig.dt));
+  for (int i = 0; i < n; ++i) {
+    const WalkerOutput o = rig.step();
+    for (std::size_t k = 0; k < 2; ++k) {
+      const bool sw = !o.foot[k].stance;
+      if (sw) last[k] = Landing{o.foot[k].desired.Q, rig.pk[k].pose.p.x() + rig.wfl.translation().x()};
+      if (!sw && in_swing[k]) out.push_back(last[k]);
+      in_swing[k] = sw;
+    }
+  }
+  return out;
+}
+}  // namespace
+
+// GIVEN a 4 deg incline WHEN the feet swing THEN each lands flat on it: the sole's normal is the
+// incline's, (-sin 4 deg, 0, cos 4 deg), by hand. GIVEN a stair edge under the landing sole (a
+// height step, not an incline) THEN the foot lands level.
+TEST(Walker, TheSoleLandsFlatOnASlopeAndLevelOverAStairEdge) {
+  const double a = 4.0 * M_PI / 180.0;
+  const auto slope = landing_orientations([a](double x, double) { return std::tan(a) * x; }, 4.0);
+  ASSERT_GE(slope.size(), 4U);
+  const Vec3 n(-std::sin(a), 0.0, std::cos(a));
+  for (const Landing& l : slope) EXPECT_LT(std::acos(std::min(1.0, l.Q.col(2).dot(n))), 1e-3);
+  // Stairs of 0.15 m every 0.3 m: a 0.26 m sole spans at most one edge; some landings straddle one.
+  auto stair = [](double x, double) { return 0.15 * std::floor(x / 0.3); };
+  const auto stairs = landing_orientations(stair, 6.0);
+  ASSERT_GE(stairs.size(), 4U);
+  int straddling = 0;
+  for (const Landing& l : stairs) {
+    EXPECT_GT(l.Q.col(2).z(), 1.0 - 1e-9) << l.world_x;
+    if (stair(l.world_x + 0.13, 0.0) != stair(l.world_x - 0.13, 0.0)) ++straddling;
+  }
+  EXPECT_GT(straddling, 0);
+}
+
 TEST(Walker, LegImpedanceIsStiffnessTimesError) {
   const Vec3 K(3000, 2000, 1000), D(150, 100, 50), Kr(60, 40, 20), Dr(2, 3, 4);
   PlatformKinematics act;
@@ -530,6 +620,9 @@ TEST(Walker, TransitionsHaveNoWrenchStepAboveTheGaitFilesOwn) {
   // works against a real tracking error.
   const GaitSource g = file_source();
   WalkerConfig cfg;
+  // The lagged platform is above the ground after a landing; the leg's unloading there (its own
+  // stiffness times the platform's speed per step) is tested on its own below.
+  cfg.leg_K_N_m = 0.0;
   Walker w(cfg, g);
   PerfectRig rig(g, cfg, flat);
   const double dt = 1e-3;

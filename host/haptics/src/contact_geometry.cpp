@@ -122,17 +122,19 @@ void case_matrices(const Contacts& c, const GeometryConfig& cfg, Selection& s) {
 }
 
 Selection ContactGeometry::select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q,
-                                  bool approaching) {
+                                  bool approaching, double max_signed_pen_m) {
   Selection s;
   case_matrices(c, cfg_, s);
-  // The push-direction rule: the component of the foot's force against the object's normal.
+  // The push-direction rule: the component of the foot's force against the object's normal,
+  // while the foot touches the object.
   const double push_N = -s.n_mean_PF.dot(h_a_PF.head<3>());
-  if (c.count == 0) {
+  const bool nan_pen = std::isnan(max_signed_pen_m);
+  if (c.count == 0 || nan_pen) {
     pushing_ = false;
   } else if (pushing_) {
-    pushing_ = approaching || push_N > cfg_.push_exit_N;
+    pushing_ = max_signed_pen_m >= -cfg_.release_gap_m && (approaching || push_N > cfg_.push_exit_N);
   } else {
-    pushing_ = approaching || push_N > cfg_.push_enter_N;
+    pushing_ = max_signed_pen_m >= -cfg_.approach_gap_m && (approaching || push_N > cfg_.push_enter_N);
   }
   s.pushing = pushing_;
   if (!pushing_) {

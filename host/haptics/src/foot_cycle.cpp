@@ -4,6 +4,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <limits>
 
 namespace cdli::haptics {
 
@@ -63,14 +64,16 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   }
   const Penetrations pen = proxy_.update(contacts_, st.p_G, st.Q, st.v_G, st.w_G, st.a_G, st.dw_G);
   bool approaching = false;
+  double max_pen_m = -std::numeric_limits<double>::infinity();
   for (int k = 0; k < contacts_.count; ++k) {
     const ContactPoint& cp = contacts_.points[static_cast<std::size_t>(k)];
+    max_pen_m = std::max(max_pen_m, pen[static_cast<std::size_t>(k)].signed_m);
     if (pen[static_cast<std::size_t>(k)].signed_m >= -cfg_.geometry.approach_gap_m) {
       const Vec3 v_point_G = st.v_G + st.w_G.cross(st.Q * cp.q_PF);
       approaching = approaching || (-(st.Q * cp.n_PF).dot(v_point_G) > cfg_.geometry.approach_enter_m_s);
     }
   }
-  o.selection = geometry_.select(contacts_, set_.material, st.h_a_PF, st.Q, approaching);
+  o.selection = geometry_.select(contacts_, set_.material, st.h_a_PF, st.Q, approaching, max_pen_m);
   o.fop = fop_.solve(contacts_, o.selection, set_.material.mu_s, st.h_a_PF);
   o.hdr = render(contacts_, set_.material, o.fop, pen, cfg_.hdr);
 
@@ -121,7 +124,9 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
     const Eigen::AngleAxisd aa(stick_Q_ * st.Q.transpose());
     e.tail<3>() = aa.angle() * aa.axis();
     const Vec6 es = S * e;
-    Vec6 h = S * (cfg_.stick.kp.cwiseProduct(es) - cfg_.stick.kd.cwiseProduct(S * twist));
+    // The damper acts on the sole's velocity relative to its anchor (the belt), like the spring:
+    // on the lab twist it would brake a sole that the belt carries at its own speed.
+    Vec6 h = S * (cfg_.stick.kp.cwiseProduct(es) - cfg_.stick.kd.cwiseProduct(S * (twist - td)));
     const double f_max = set_.material.mu_s * push_N;
     const double m_max = f_max * cfg_.stick.r_torsion_m;
     const double f = h.head<3>().norm();
@@ -174,7 +179,12 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   } else if (cfg_.passivity_on) {
     std::array<bool, 6> active{};
     for (int j = 0; j < 6; ++j) active[static_cast<std::size_t>(j)] = o.hybrid.Pi_eff(j, j) < 0.5;
-    h_ft = passivity_.impedance(h_ft, twist, active, dt_s);
+    // The virtual object is at rest in the virtual world, which moves in the lab at the washout's
+    // desired twist (the belt): the port's power is the force times the velocity relative to it.
+    // Judged on the lab twist, a floor carrying the stance foot back at the belt speed looks like
+    // an energy source, and the observer's damping holds the platform back against the belt.
+    const Vec6 twist_obj = twist - twist_d_G * o.vem.motion_scale;
+    h_ft = passivity_.impedance(h_ft, twist_obj, active, dt_s);
   }
   o.h_o_cm_G = wrench_ft_to_cm(h_ft, st.Q, cfg_.gains.r_cm_PF);
   return o;

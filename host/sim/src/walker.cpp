@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 namespace cdli::sim {
@@ -38,11 +39,8 @@ bool valid(const PlatformKinematics& k) {
          k.pose.Q.determinant() > 0.0;
 }
 
-// Phases of the swing (fractions of its duration): rise to the apex, advance, descend. The
-// advance spans 84 % of the swing so that the real gait's (0.43 m in 0.43 s) peaks at 19 m/s^2,
+// Phases of the swing (fractions of its duration): the advance spans 84 % of the swing so that the real gait's (0.43 m in 0.43 s) peaks at 19 m/s^2,
 // inside the walker's 20 m/s^2 fore-aft design box (cdli.yaml walker.max_lin_acc_m_s2).
-constexpr double kRiseEnd = 0.30;
-constexpr double kDescendStart = 0.70;
 constexpr double kAdvanceStart = 0.08;
 constexpr double kAdvanceEnd = 0.92;
 // Landing height re-planned with the latest terrain until this fraction, then frozen.
@@ -64,6 +62,7 @@ WalkerConfig WalkerConfig::from_machine(const mech::Machine& m) {
   const Vec3 hi = ws0.hi.cwiseMin(ws1.hi);
   const Vec3 centre = 0.5 * (lo + hi);
   c.hip_G = Vec3(centre.x(), centre.y(), lo.z() + m.walker.hip_height_m);
+  for (std::size_t k = 0; k < 2; ++k) c.foot_PF[k] = m.platform[k].foot_PF;
   double half_w = 0.0;
   for (const auto& p : m.platform) {
     const mech::Aabb b = p.bounds_PF();
@@ -113,7 +112,8 @@ bool Walker::ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& ter
   return true;
 }
 
-void Walker::swing_reference(const Swing& sw, double t_s, Pose& p_d, Vec3& v_d, Vec3& w_d) {
+void Walker::swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, Pose& p_d,
+                             Vec3& v_d, Vec3& w_d) {
   const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
   const double s = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
   const double sh = (s - kAdvanceStart) / (kAdvanceEnd - kAdvanceStart);
@@ -123,24 +123,24 @@ void Walker::swing_reference(const Swing& sw, double t_s, Pose& p_d, Vec3& v_d, 
   p_d.p.head<2>() = sw.start.p.head<2>() + a * d.head<2>();
   v_d.head<2>() = a_d * d.head<2>();
   const double z0 = sw.start.p.z();
-  if (s < kRiseEnd) {
-    const double r = s / kRiseEnd;
+  if (s < rise_end) {
+    const double r = s / rise_end;
     p_d.p.z() = z0 + (sw.apex_z - z0) * mj(r);
-    v_d.z() = (sw.apex_z - z0) * mj_d(r) / (kRiseEnd * T);
-  } else if (s < kDescendStart) {
+    v_d.z() = (sw.apex_z - z0) * mj_d(r) / (rise_end * T);
+  } else if (s < descend_start) {
     p_d.p.z() = sw.apex_z;
     v_d.z() = 0.0;
   } else {
-    const double r = (s - kDescendStart) / (1.0 - kDescendStart);
+    const double r = (s - descend_start) / (1.0 - descend_start);
     p_d.p.z() = sw.apex_z + (sw.target.z() - sw.apex_z) * mj(r);
-    v_d.z() = (sw.target.z() - sw.apex_z) * mj_d(r) / ((1.0 - kDescendStart) * T);
+    v_d.z() = (sw.target.z() - sw.apex_z) * mj_d(r) / ((1.0 - descend_start) * T);
   }
   const double tl = std::max(t_s - sw.t0_s, 0.0);
   const double e = std::exp(-tl / kLiftOffTau_s);
   p_d.p += sw.v0 * tl * e;
   v_d += sw.v0 * (1.0 - tl / kLiftOffTau_s) * e;
-  // Orientation: from the lift-off one to level, Q = Q0 exp(a w), world rate Q0 w a_d.
-  const Vec3 rv = mech::rotvec_log(sw.start.Q.transpose());
+  // Orientation: from the lift-off one to the landing one, Q = Q0 exp(a w), world rate Q0 w a_d.
+  const Vec3 rv = mech::rotvec_log(sw.start.Q.transpose() * sw.target_Q);
   p_d.Q = sw.start.Q * mech::rotvec_exp(a * rv);
   w_d = sw.start.Q * rv * a_d;
 }
@@ -201,14 +201,27 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     // Landing target in the lab and its ground, the world point predicted at touch-down.
     const Vec3 target_xy(cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m,
                          cfg_.foot_y_G[k], 0.0);
-    auto landing_z = [&](double t_left_s, double fallback) {
+    auto landing_z = [&](double t_left_s, double fallback, double dx = 0.0, double dy = 0.0) {
       const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
       double z = fallback;
-      if (!ground_lab_z(world_from_lab, terrain, target_xy.x() + shift.x(), target_xy.y() + shift.y(), fallback, z)) {
+      if (!ground_lab_z(world_from_lab, terrain, target_xy.x() + shift.x() + dx, target_xy.y() + shift.y() + dy,
+                        fallback, z)) {
         fo.terrain_held = true;
         return fallback;
       }
       return z;
+    };
+    // The sole lands flat on a slope: the incline under the sole's length and width at the landing
+    // point. A height step under the sole (a stair's edge) is no incline: the foot lands level.
+    auto landing_tilt = [&](double t_left_s, double z_c) {
+      const mech::Aabb& sole = cfg_.foot_PF[k];
+      const double hl = 0.5 * (sole.hi.x() - sole.lo.x());
+      const double hw = 0.5 * (sole.hi.y() - sole.lo.y());
+      const double dzx = landing_z(t_left_s, z_c, hl, 0.0) - landing_z(t_left_s, z_c, -hl, 0.0);
+      const double dzy = landing_z(t_left_s, z_c, 0.0, hw) - landing_z(t_left_s, z_c, 0.0, -hw);
+      const Vec3 n = Vec3(2.0 * hl, 0.0, dzx).cross(Vec3(0.0, 2.0 * hw, dzy)).normalized();
+      if (!n.allFinite() || n.z() < std::cos(cfg_.max_landing_tilt_rad)) return Mat3(Mat3::Identity());
+      return Mat3(Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), n).toRotationMatrix());
     };
     if (!fs.initialised || ph.stance != fs.stance) {
       fs.switch_t_s = fs.initialised ? t_s : -1e9;
@@ -224,8 +237,10 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         sw.v0 = pk.v_G;
         if (remaining >= kMinSwing_s) {
           sw.target = Vec3(target_xy.x(), target_xy.y(), landing_z(remaining, ground));
+          sw.target_Q = landing_tilt(remaining, sw.target.z());
         } else {
           sw.target = pk.pose.p;  // too late to step: hold
+          sw.target_Q = Mat3::Identity();
         }
         sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + (remaining >= kMinSwing_s ? cfg_.clearance_m : 0.0);
         sw.valid = true;
@@ -250,7 +265,18 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     const double sink = ground - pk.pose.p.z();
     const double span = std::max(cfg_.sink_full_m - cfg_.sink_start_m, 1e-6);
     const double support = std::clamp(1.0 - (sink - cfg_.sink_start_m) / span, 0.0, 1.0);
-    Wrench stance_law = support * gait_G;
+    // The leg unloads when the sole's lowest corner is above the ground (the walker pushes on air).
+    double lowest = std::numeric_limits<double>::infinity();
+    const mech::Aabb& sole = cfg_.foot_PF[k];
+    for (int c = 0; c < 4; ++c) {
+      const Vec3 corner((c & 1) != 0 ? sole.hi.x() : sole.lo.x(), (c & 2) != 0 ? sole.hi.y() : sole.lo.y(), sole.lo.z());
+      lowest = std::min(lowest, (pk.pose.Q * corner).z());
+    }
+    const double lift = pk.pose.p.z() + lowest - ground;
+    const double push_N = std::max(-gait_G(2), 1.0);
+    const double contact =
+        std::clamp(1.0 - cfg_.leg_K_N_m * std::max(lift - cfg_.leg_contact_tol_m, 0.0) / push_N, 0.0, 1.0);
+    Wrench stance_law = (support * contact) * gait_G;
     stance_law(2) += (1.0 - support) * (cfg_.stance_K_N_m * sink - cfg_.stance_D_N_s_m * pk.v_G.z());
     // The swing law: the leg impedance on the swing reference.
     Wrench swing_law = Wrench::Zero();
@@ -258,7 +284,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     Vec3 v_d = Vec3::Zero();
     Vec3 w_d = Vec3::Zero();
     if (fs.swing.valid) {
-      swing_reference(fs.swing, t_s, p_d, v_d, w_d);
+      swing_reference(fs.swing, cfg_.swing_rise_end, cfg_.swing_descend_start, t_s, p_d, v_d, w_d);
       swing_law = impedance(cfg_.swing_K_N_m, cfg_.swing_D_N_s_m, cfg_.swing_K_Nm_rad, cfg_.swing_D_Nm_s_rad, p_d, v_d,
                             w_d, pk);
     }
@@ -274,6 +300,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     fs.last_out = fo.wrench_G;
     fo.gait_wrench_G = ph.stance ? gait_G : Wrench::Zero();
     fo.support = ph.stance ? support : 1.0;
+    fo.leg_contact = ph.stance ? contact : 1.0;
     if (ph.stance) {
       fo.desired.p = Vec3(pk.pose.p.x(), pk.pose.p.y(), ground);
       fo.desired.Q = pk.pose.Q;

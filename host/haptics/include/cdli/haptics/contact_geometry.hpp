@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
+#include <limits>
 // Seed §4: merge the contact points, pick the case (0, 1, 2, >= 3 points), build Q_c (12)-(14),
 // S_c, S_o, and from them Pi (6)-(8) and Pi_o (9); apply the push-direction rule that decides
 // admittance, impedance or null-force control per DOF of the contact frame.
@@ -30,6 +31,12 @@ struct GeometryConfig {
   // stiffness behind the loop delay throws it back up before its weight arrives.
   double approach_gap_m{0.0};
   double approach_enter_m_s{0.05};
+  // A foot pushes on an object only while it touches it: the VEM sends points up to its margin
+  // ahead of the touch, and a foot pushing in the air above them must fall onto the object under
+  // null-force control, not be held there in admittance. The push starts with a point at most
+  // approach_gap_m from the surface and ends once every point is more than release_gap_m from
+  // it (the hysteresis keeps a foot resting on a rigid floor from chattering).
+  double release_gap_m{0.01};
   // The mean normal counts as the sole normal z_PF (the seed's cases 2 and 3) within this.
   double sole_normal_tol{1e-6};
 };
@@ -57,8 +64,11 @@ class ContactGeometry {
  public:
   explicit ContactGeometry(GeometryConfig cfg = {}) : cfg_(cfg) {}
   // h_a_PF: the foot's action on the platform at the F/T origin; Q: G_PF -> G_g; approaching:
-  // the sole is landing on the object (see GeometryConfig::approach_gap_m), so it pushes.
-  Selection select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q, bool approaching = false);
+  // the sole is landing on the object (see GeometryConfig::approach_gap_m), so it pushes;
+  // max_signed_pen_m: the deepest point's signed penetration (negative: the gap to the surface;
+  // +inf when unknown: touching).
+  Selection select(const Contacts& c, const Material& m, const Wrench& h_a_PF, const Mat3& Q, bool approaching = false,
+                   double max_signed_pen_m = std::numeric_limits<double>::infinity());
   void reset() { pushing_ = false; }
   [[nodiscard]] const GeometryConfig& config() const { return cfg_; }
 

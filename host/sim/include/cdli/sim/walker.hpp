@@ -5,10 +5,12 @@
 // MachinePlant::set_foot_wrench. Phase timing comes from the GaitSource (looped).
 //
 //  - Swing: a trajectory in the lab from the lift-off pose to a landing target ahead of the
-//    hip: lift to `clearance_m` above the higher of lift-off and landing ground (first 30 % of
-//    the swing), advance (8-92 %, minimum jerk), land (last 30 %) with zero velocity; the
-//    orientation turns from the lift-off one to level; the platform's lift-off velocity fades
-//    out of the reference (v0 t e^(-t/0.05 s)) so the swing starts without a damping kick. Landing x = hip_x + v *
+//    hip: lift to `clearance_m` above the higher of lift-off and landing ground (the first 35 %
+//    of the swing), advance (8-92 %, minimum jerk), land (from 45 %: a descent over half the
+//    swing, so that the sole meets the ground at ~0.5 m/s behind the leg's lag, not ~1 m/s) with
+//    zero velocity; the orientation turns from the lift-off one to flat on the terrain at the
+//    landing point; the platform's lift-off velocity fades out of the reference
+//    (v0 t e^(-t/0.05 s)) so the swing starts without a damping kick. Landing x = hip_x + v *
 //    stance / 2 (so that a stance carried back at the gait speed v ends as far behind the hip), landing z = the terrain
 //    height at the landing point in the world mapped into the lab. A leg impedance (stiffness and damping per axis,
 //    rotational too) tracks it: the wrench is that impedance's force on the platform, K (x_d - x) + D (v_d - v), so a
@@ -57,6 +59,12 @@ struct WalkerConfig {
   std::array<double, 2> foot_y_G{0.10, -0.10};  // lateral line of each foot in the lab [left, right]
   double clearance_m{0.10};
   double landing_offset_m{0.0};  // added to the landing x
+  // Vertical phases of the swing (fractions of its duration): rise to the apex until
+  // `swing_rise_end`, hold, descend from `swing_descend_start` to the landing.
+  double swing_rise_end{0.35};
+  double swing_descend_start{0.45};
+  // The foot lands flat on an incline up to this tilt; a steeper one (a stair's edge) level.
+  double max_landing_tilt_rad{0.20};
   // Swing leg impedance (about the F/T origin, G_g axes).
   mech::Vec3 swing_K_N_m{3000.0, 3000.0, 3000.0};
   mech::Vec3 swing_D_N_s_m{150.0, 150.0, 150.0};
@@ -67,6 +75,14 @@ struct WalkerConfig {
   double stance_D_N_s_m{300.0};
   double sink_start_m{0.05};
   double sink_full_m{0.15};
+  // The stance leg is a spring preloaded to the gait's force at the expected ground: with the
+  // sole's lowest corner more than `leg_contact_tol_m` above that ground the leg extends and its
+  // force falls by leg_K_N_m per metre (the gait wrench scales down, to zero), so a foot thrown
+  // off the floor does not push the platform back down with the full stance force.
+  double leg_K_N_m{30000.0};
+  double leg_contact_tol_m{0.002};
+  std::array<mech::Aabb, 2> foot_PF{mech::Aabb{mech::Vec3(-0.13, -0.05, 0.0), mech::Vec3(0.13, 0.05, 0.08)},
+                                    mech::Aabb{mech::Vec3(-0.13, -0.05, 0.0), mech::Vec3(0.13, 0.05, 0.08)}};
   double transition_s{0.04};
   double start_ramp_s{0.5};
   double wrench_scale{1.0};
@@ -89,6 +105,7 @@ struct FootOutput {
   mech::Vec3 w_desired_G{mech::Vec3::Zero()};
   double ground_z_G{0.0};    // expected ground under the foot (stance) or at the landing (swing), lab
   double support{1.0};       // stance: 1 = the gait wrench, 0 = the support impedance only
+  double leg_contact{1.0};   // stance: 1 = the sole is on the ground, 0 = the leg pushes on nothing
   bool terrain_held{false};  // the terrain gave no finite height: the last good one is used
   bool bad_input{false};     // this foot's kinematics were rejected: zero wrench, state held
 };
@@ -127,6 +144,7 @@ class Walker {
     double t1_s{0.0};
     mech::Pose start;
     mech::Vec3 target{mech::Vec3::Zero()};
+    mech::Mat3 target_Q{mech::Mat3::Identity()};  // the landing orientation (flat on the terrain)
     mech::Vec3 v0{mech::Vec3::Zero()};  // platform velocity at lift-off
     double apex_z{0.0};
   };
@@ -142,7 +160,8 @@ class Walker {
   };
   static bool ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& terrain, double x, double y,
                            double z_guess, double& z_out);
-  static void swing_reference(const Swing& sw, double t_s, mech::Pose& p_d, mech::Vec3& v_d, mech::Vec3& w_d);
+  static void swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, mech::Pose& p_d,
+                              mech::Vec3& v_d, mech::Vec3& w_d);
 
   WalkerConfig cfg_;
   GaitSource gait_;
