@@ -525,6 +525,40 @@ TEST(Walker, AStanceLegUnloadsWhenTheSoleIsAboveTheGround) {
   }
 }
 
+// GIVEN a level stance sole across the top of a 10 deg slope (a convex kink 5 cm ahead of its
+// centre) WHEN the walker steps THEN the ground it expects is the plateau's, where the sole's
+// front rests on the kink (by hand: the centre's ground is 5 cm x tan 10 deg lower), and a sole
+// standing there has its full gait wrench: the leg does not unload over the lower centre.
+TEST(Walker, ASoleAcrossAConvexKinkRestsOnItsHighestGround) {
+  const GaitSource g = file_source();
+  WalkerConfig cfg;
+  cfg.start_ramp_s = 0.0;
+  cfg.transition_s = 0.0;
+  const double a = 10.0 * M_PI / 180.0, H = 0.1, kink = 0.15;
+  auto top = [=](double x, double) { return x < kink ? H + std::tan(a) * (x - kink) : H; };
+  Eigen::Isometry3d wfl = Eigen::Isometry3d::Identity();
+  wfl.translation() = Vec3(0.0, 0.0, -kGround);
+  Walker w(cfg, g);
+  std::array<PlatformKinematics, 2> pk{};
+  for (auto& p : pk) p.pose.p = Vec3(0.1, 0.0, kGround + H);
+  int checked = 0;
+  for (int i = 0; i < 1200; ++i) {
+    const double t = i * 1e-3;
+    const WalkerOutput o = w.step(t, pk, wfl, top, 1e-3);
+    for (int k = 0; k < 2; ++k) {
+      const FootOutput& f = o.foot[static_cast<std::size_t>(k)];
+      if (!f.stance) continue;
+      EXPECT_NEAR(f.ground_z_G, kGround + H, 1e-9);
+      EXPECT_EQ(f.leg_contact, 1.0);
+      const Wrench gait = g.h_a_PF(k, g.double_support_start_s() + t);
+      ASSERT_LT((f.wrench_G - gait).norm(), 1e-9 * (1.0 + gait.norm())) << t;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(H - top(0.1, 0.0), 0.05 * std::tan(a) - 1e-12);  // the centre's own ground is lower
+}
+
 namespace {
 // The swing's last desired orientation before each landing of either foot, over `periods`, with
 // the landing's world x.

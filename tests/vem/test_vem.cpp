@@ -495,3 +495,56 @@ TEST(Vem, GivenTheSoleWithinTheContactMarginThenItsPointsCarryTheGapAsANegativeP
   const VemOutput& far = vem.step(5 * kMs, feet(pose(Vec3(0, 0.15, 0.015)), kAir), kI);
   EXPECT_EQ(far.current[0].count, 0);
 }
+
+namespace {
+// The left foot's set at one pose, on a fresh VEM of `scene`.
+ContactSet set_at(const Scene& scene, const Eigen::Isometry3d& left) {
+  Vem vem(scene);
+  return vem.step(0, feet(left, kAir), kI).set[0];
+}
+}  // namespace
+
+// GIVEN a sole across the seam of the floor and the demo scene's slope (both concrete), pitched
+// 2 deg toe-up so that its heel is 1 mm into the floor and its toe 1 mm into the 4 deg slope
+// WHEN the VEM selects THEN the set holds both ends: heel points with the floor's normal and toe
+// points with the slope's (in G_PF), so the host sees the sole supported at both, not a line
+// under one end flipping between the objects. GIVEN a rigid floor beside a soft mat of another
+// kind THEN only the deepest object's points go (one set, one material, one rendering).
+TEST(Vem, GivenASoleAcrossASeamOfOneKindThenItsPointsOnBothObjectsGoTogether) {
+  const double th = 2.0 * M_PI / 180.0;
+  const double slope = std::atan(0.28 / 4.0);  // the demo scene's slope: 0.28 m over 4 m
+  const double zc = -0.001 + 0.13 * std::sin(th);
+  const ContactSet s = set_at(shipped("demo.yaml"), pose(Vec3(6.0, 0.15, zc), rpy_rad(0.0, -th, 0.0)));
+  int heel = 0, toe = 0;
+  for (int i = 0; i < s.count; ++i) {
+    const auto& p = s.points[static_cast<std::size_t>(i)];
+    // The floor's normal seen from the sole pitched -th, and the slope's (pitched -slope).
+    const Vec3 n_floor = rpy_rad(0.0, -th, 0.0).transpose() * Vec3::UnitZ();
+    const Vec3 n_slope = rpy_rad(0.0, -th, 0.0).transpose() * rpy_rad(0.0, -slope, 0.0) * Vec3::UnitZ();
+    if (p.q_PF.x() < -0.1) {
+      ++heel;
+      EXPECT_LT((p.n_PF - n_floor).norm(), 1e-6) << i;
+    }
+    if (p.q_PF.x() > 0.1) {
+      ++toe;
+      EXPECT_LT((p.n_PF - n_slope).norm(), 1e-6) << i;
+    }
+  }
+  EXPECT_GE(heel, 2);
+  EXPECT_GE(toe, 2);
+  // Rigid floor, soft box flush with it from x = 0 on: the sole across x = 0 gets one object.
+  const Scene mixed = from_text(R"(
+materials:
+  - {name: concrete, id: 1, kind: rigid, stiffness_N_m: 1.0e5, damping_N_s_m: 500, mu_s: 0.8, mu_c: 0.6, restitution: 0.2}
+  - {name: foam, id: 2, kind: soft, stiffness_N_m: 5000, damping_N_s_m: 60, mu_s: 0.9, mu_c: 0.7, restitution: 0.1}
+objects:
+  - {name: floor, kind: floor, material: concrete, height_m: 0.0}
+  - {name: mat, kind: mat, material: foam, centre_m: [0.5, 0.0, -0.05], size_m: [1.0, 1.0, 0.1]}
+)");
+  const ContactSet m = set_at(mixed, pose(Vec3(0.0, 0.0, -0.001)));
+  // The floor (the lower id at equal depth) alone: its four sole corners, none of the mat's
+  // points along its edge at x = 0.
+  EXPECT_EQ(m.material.id, 1U);
+  EXPECT_EQ(m.count, 4);
+  for (int i = 0; i < m.count; ++i) EXPECT_NEAR(std::abs(m.points[static_cast<std::size_t>(i)].q_PF.x()), 0.13, 1e-9) << i;
+}

@@ -44,8 +44,10 @@ bool valid(const PlatformKinematics& k) {
 constexpr double kAdvanceStart = 0.08;
 constexpr double kAdvanceEnd = 0.92;
 // Landing height re-planned with the latest terrain until this fraction, then frozen.
-constexpr double kReplanUntil = 0.5;
+constexpr double kReplanUntil = 0.8;
 constexpr double kReplanRate_m_s = 1.0;  // the planned landing height moves at most this fast
+constexpr double kReplanTiltUntil = 0.8;
+constexpr double kReplanTilt_rad_s = 1.0;  // the planned landing tilt turns at most this fast
 constexpr double kMinSwing_s = 0.15;     // a swing entered with less left holds its pose
 constexpr double kBeltFilter_s = 0.1;
 // The swing starts at the platform's lift-off velocity v0 (carried by the belt), so the leg's
@@ -198,6 +200,25 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       ground = fs.initialised ? fs.last_ground_z : pk.pose.p.z();
       fo.terrain_held = true;
     }
+    // The sole's corners, tilted as the platform is, in the lab relative to the F/T origin.
+    const mech::Aabb& sole = cfg_.foot_PF[k];
+    auto corner = [&sole](int c) {
+      return Vec3((c & 1) != 0 ? sole.hi.x() : sole.lo.x(), (c & 2) != 0 ? sole.hi.y() : sole.lo.y(), sole.lo.z());
+    };
+    // The height of the F/T origin at which the sole, at (x, y) with orientation Q, rests on the
+    // ground: the highest of the ground under its centre and corners, each less the corner's
+    // height below the origin (a tilted sole rests on its lowest corner; a convex kink, the top
+    // of a slope, holds the sole up off the centre's ground).
+    auto rest_z = [&](double x, double y, const Mat3& Q, double z_centre) {
+      double z = z_centre;
+      for (int c = 0; c < 4; ++c) {
+        const Vec3 o = Q * corner(c);
+        double h = z_centre;
+        if (ground_lab_z(world_from_lab, terrain, x + o.x(), y + o.y(), z_centre + o.z(), h)) z = std::max(z, h - o.z());
+      }
+      return z;
+    };
+    ground = rest_z(pk.pose.p.x(), pk.pose.p.y(), pk.pose.Q, ground);
     // Landing target in the lab and its ground, the world point predicted at touch-down.
     const Vec3 target_xy(cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m,
                          cfg_.foot_y_G[k], 0.0);
@@ -214,7 +235,6 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     // The sole lands flat on a slope: the incline under the sole's length and width at the landing
     // point. A height step under the sole (a stair's edge) is no incline: the foot lands level.
     auto landing_tilt = [&](double t_left_s, double z_c) {
-      const mech::Aabb& sole = cfg_.foot_PF[k];
       const double hl = 0.5 * (sole.hi.x() - sole.lo.x());
       const double hw = 0.5 * (sole.hi.y() - sole.lo.y());
       const double dzx = landing_z(t_left_s, z_c, hl, 0.0) - landing_z(t_left_s, z_c, -hl, 0.0);
@@ -222,6 +242,11 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       const Vec3 n = Vec3(2.0 * hl, 0.0, dzx).cross(Vec3(0.0, 2.0 * hw, dzy)).normalized();
       if (!n.allFinite() || n.z() < std::cos(cfg_.max_landing_tilt_rad)) return Mat3(Mat3::Identity());
       return Mat3(Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), n).toRotationMatrix());
+    };
+    // The landing height: where the sole, tilted as planned, rests at the predicted landing point.
+    auto landing_height = [&](double t_left_s, double fallback, const Mat3& Q_land) {
+      const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
+      return rest_z(target_xy.x() + shift.x(), target_xy.y() + shift.y(), Q_land, landing_z(t_left_s, fallback));
     };
     if (!fs.initialised || ph.stance != fs.stance) {
       fs.switch_t_s = fs.initialised ? t_s : -1e9;
@@ -236,8 +261,9 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         sw.start = pk.pose;
         sw.v0 = pk.v_G;
         if (remaining >= kMinSwing_s) {
-          sw.target = Vec3(target_xy.x(), target_xy.y(), landing_z(remaining, ground));
-          sw.target_Q = landing_tilt(remaining, sw.target.z());
+          const double zc = landing_z(remaining, ground);
+          sw.target_Q = landing_tilt(remaining, zc);
+          sw.target = Vec3(target_xy.x(), target_xy.y(), landing_height(remaining, zc, sw.target_Q));
         } else {
           sw.target = pk.pose.p;  // too late to step: hold
           sw.target_Q = Mat3::Identity();
@@ -251,10 +277,23 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         (t_s - fs.swing.t0_s) < kReplanUntil * (fs.swing.t1_s - fs.swing.t0_s) &&
         fs.swing.t1_s - fs.swing.t0_s >= kMinSwing_s) {
       Swing& sw = fs.swing;
-      const double z_new = landing_z(remaining, sw.target.z());
+      const double z_new = landing_height(remaining, sw.target.z(), sw.target_Q);
       const double step = kReplanRate_m_s * dt_s;
       sw.target.z() += std::clamp(z_new - sw.target.z(), -step, step);
       sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + cfg_.clearance_m;
+    }
+    // The landing tilt follows the newest prediction of the landing point for most of the swing
+    // (at lift-off the point is a belt's prediction 0.4 s ahead, and a slope's foot is a seam),
+    // rate-limited so that the reference's orientation does not jump.
+    if (!ph.stance && fs.swing.valid && remaining >= 0.0 &&
+        (t_s - fs.swing.t0_s) < kReplanTiltUntil * (fs.swing.t1_s - fs.swing.t0_s) &&
+        fs.swing.t1_s - fs.swing.t0_s >= kMinSwing_s) {
+      Swing& sw = fs.swing;
+      const Vec3 d = mech::rotvec_log(landing_tilt(remaining, sw.target.z()) * sw.target_Q.transpose());
+      const double step = kReplanTilt_rad_s * dt_s;
+      const double dn = d.norm();
+      const Vec3 turn = dn > step ? Vec3(d * (step / dn)) : d;
+      sw.target_Q = mech::rotvec_exp(turn) * sw.target_Q;
     }
     // The stance law: the gait wrench, blended into the support impedance when sinking.
     const Wrench h_PF = gait_.h_a_PF(foot, u);
@@ -265,14 +304,8 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     const double sink = ground - pk.pose.p.z();
     const double span = std::max(cfg_.sink_full_m - cfg_.sink_start_m, 1e-6);
     const double support = std::clamp(1.0 - (sink - cfg_.sink_start_m) / span, 0.0, 1.0);
-    // The leg unloads when the sole's lowest corner is above the ground (the walker pushes on air).
-    double lowest = std::numeric_limits<double>::infinity();
-    const mech::Aabb& sole = cfg_.foot_PF[k];
-    for (int c = 0; c < 4; ++c) {
-      const Vec3 corner((c & 1) != 0 ? sole.hi.x() : sole.lo.x(), (c & 2) != 0 ? sole.hi.y() : sole.lo.y(), sole.lo.z());
-      lowest = std::min(lowest, (pk.pose.Q * corner).z());
-    }
-    const double lift = pk.pose.p.z() + lowest - ground;
+    // The leg unloads when the sole is above the ground it rests on (the walker pushes on air).
+    const double lift = pk.pose.p.z() - ground;
     const double push_N = std::max(-gait_G(2), 1.0);
     const double contact =
         std::clamp(1.0 - cfg_.leg_K_N_m * std::max(lift - cfg_.leg_contact_tol_m, 0.0) / push_N, 0.0, 1.0);

@@ -102,6 +102,19 @@ bool Vem::changed(const haptics::ContactSet& now, const haptics::ContactSet& sen
   return false;
 }
 
+void Vem::merge_seam(std::uint32_t deepest) {
+  const SceneObject* deep = deepest != 0 ? world_.scene().object(deepest) : nullptr;
+  const haptics::Material* dm = deep != nullptr ? materials_.find(deep->material_id) : nullptr;
+  if (dm == nullptr) return;
+  for (int i = 0; i < raw_.count; ++i) {
+    RawContact& c = raw_.c[static_cast<std::size_t>(i)];
+    if (c.object_id == deepest) continue;
+    const SceneObject* o = world_.scene().object(c.object_id);
+    const haptics::Material* m = o != nullptr ? materials_.find(o->material_id) : nullptr;
+    if (m != nullptr && m->kind == dm->kind) c.object_id = deepest;
+  }
+}
+
 const VemOutput& Vem::step(std::int64_t now_ns, const std::array<Eigen::Isometry3d, 2>& lab_from_PF,
                            const Eigen::Isometry3d& world_from_lab) {
   const bool world_ok = rigid(world_from_lab);
@@ -130,6 +143,7 @@ const VemOutput& Vem::step(std::int64_t now_ns, const std::array<Eigen::Isometry
     cur.foot = static_cast<std::uint8_t>(f);
     cur.stamp_ns = now_ns;
     const std::uint32_t object = deepest_object(raw_);
+    merge_seam(object);
     const int distinct = select_points(raw_, object, world_from_PF, cfg_.select, cur);
     if (distinct > cur.count) ++stats_.points_capped[k];
     bool clamped = false;

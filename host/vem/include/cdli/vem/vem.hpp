@@ -105,6 +105,12 @@ class Vem {
   bool ground(double x_G, double y_G, GroundHit& out) const { return world_.ground(x_G, y_G, out); }
 
  private:
+  // A sole across the seam of two objects of one kind (the floor and the foot of a slope, the
+  // floor and a stair's first tread) rests on both: the points of every object whose material
+  // is of the deepest one's kind go out with its points, under its id and material (a set has
+  // one). Otherwise the set flips between the objects, each one a line under the heel or the
+  // toe, and the host renders the rotation about that line free while the sole is supported.
+  void merge_seam(std::uint32_t deepest);
   struct FootState {
     bool have_sent{false};
     std::int64_t last_sample_ns{0};
