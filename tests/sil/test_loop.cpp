@@ -4,6 +4,7 @@
 // and the closed-loop figures of issue 7 section 7.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -159,9 +160,35 @@ TEST(SilLoop, RigidFloorWithTheSeedEraReelFeedForwardLosesTheLoadedPlatform) {
   EXPECT_NE(s->summary().loop.host_state, "ACTIVE");
 }
 
-// DISABLED: the 60 s walk does not stay ACTIVE yet (docs/sil.md, "What is not met"): within
-// 2.5-4.5 s a reel latches on a slack cable or an over-speed when a platform accelerates at
-// toe-off or lands. The asserts are the figures as specified.
+// The walk's first 10 s are on the demo scene's flat floor (the slope starts at 6 m): there the
+// machine stays ACTIVE with every reel, no cable is slack for more than a few ms, and the sole
+// meets the rigid floor within 5 mm. What this guards: the stance foot carried back by the belt
+// (the passivity observer and the stick damper judge it against the belt), the landings (a push
+// needs a touch, the walker's descent and leg). Before them the walk ended at 3-4 s.
+TEST(SilLoop, TheWalkOverTheDemoScenesFlatFloorStaysActiveForTenSeconds) {
+  const double dur = 3.0 + 7.0 * kScale;
+  auto s = make(walk_config(dur));
+  ASSERT_TRUE(s);
+  s->run();
+  const auto& sum = s->summary();
+  const auto& L = sum.loop;
+  double slack_s = 0.0;
+  for (const auto& c : sum.cables) slack_s = std::max(slack_s, c.slack_s);
+  std::printf("[ figure   ] walk %.0f s on the floor: %s, advance %.2f m, max penetration %.1f/%.1f mm, "
+              "longest slack %.0f ms, swing h_a RMS %.1f/%.1f N\n",
+              dur, L.host_state.c_str(), L.avatar_advance_m, L.max_penetration_m[0] * 1e3,
+              L.max_penetration_m[1] * 1e3, slack_s * 1e3, L.swing_h_a_rms_N[0], L.swing_h_a_rms_N[1]);
+  EXPECT_EQ(L.host_state, "ACTIVE");
+  EXPECT_EQ(sum.reels_active, 16);
+  EXPECT_LE(slack_s, 0.010);
+  EXPECT_LE(L.max_penetration_m[0], 0.005);
+  EXPECT_LE(L.max_penetration_m[1], 0.005);
+  EXPECT_GT(L.avatar_advance_m, 0.3 * L.gait_speed_m_s * (dur - 1.0));
+}
+
+// DISABLED: the 60 s walk does not stay ACTIVE yet (docs/sil.md, "What is not met"): it ends
+// at 14-21 s where a sole rocks on the seams of the slope (its foot and its top), a reel latching
+// on a collapsed tension or an over-speed. The asserts are the figures as specified.
 TEST(SilLoop, DISABLED_WalkSixtySecondsOverTheDemoScene) {
   auto s = make(walk_config(60.0));
   ASSERT_TRUE(s);
