@@ -174,10 +174,11 @@ TEST(SilLoop, TheWalkOverTheDemoScenesFlatFloorStaysActiveForTenSeconds) {
   const auto& L = sum.loop;
   double slack_s = 0.0;
   for (const auto& c : sum.cables) slack_s = std::max(slack_s, c.slack_s);
-  std::printf("[ figure   ] walk %.0f s on the floor: %s, advance %.2f m, max penetration %.1f/%.1f mm, "
-              "longest slack %.0f ms, swing h_a RMS %.1f/%.1f N\n",
-              dur, L.host_state.c_str(), L.avatar_advance_m, L.max_penetration_m[0] * 1e3,
-              L.max_penetration_m[1] * 1e3, slack_s * 1e3, L.swing_h_a_rms_N[0], L.swing_h_a_rms_N[1]);
+  std::printf(
+      "[ figure   ] walk %.0f s on the floor: %s, advance %.2f m, max penetration %.1f/%.1f mm, "
+      "longest slack %.0f ms, swing h_a RMS %.1f/%.1f N\n",
+      dur, L.host_state.c_str(), L.avatar_advance_m, L.max_penetration_m[0] * 1e3, L.max_penetration_m[1] * 1e3,
+      slack_s * 1e3, L.swing_h_a_rms_N[0], L.swing_h_a_rms_N[1]);
   EXPECT_EQ(L.host_state, "ACTIVE");
   EXPECT_EQ(sum.reels_active, 16);
   EXPECT_LE(slack_s, 0.010);

@@ -546,5 +546,6 @@ objects:
   // points along its edge at x = 0.
   EXPECT_EQ(m.material.id, 1U);
   EXPECT_EQ(m.count, 4);
-  for (int i = 0; i < m.count; ++i) EXPECT_NEAR(std::abs(m.points[static_cast<std::size_t>(i)].q_PF.x()), 0.13, 1e-9) << i;
+  for (int i = 0; i < m.count; ++i)
+    EXPECT_NEAR(std::abs(m.points[static_cast<std::size_t>(i)].q_PF.x()), 0.13, 1e-9) << i;
 }

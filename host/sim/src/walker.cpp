@@ -39,8 +39,8 @@ bool valid(const PlatformKinematics& k) {
          k.pose.Q.determinant() > 0.0;
 }
 
-// Phases of the swing (fractions of its duration): the advance spans 84 % of the swing so that the real gait's (0.43 m in 0.43 s) peaks at 19 m/s^2,
-// inside the walker's 20 m/s^2 fore-aft design box (cdli.yaml walker.max_lin_acc_m_s2).
+// Phases of the swing (fractions of its duration): the advance spans 84 % of the swing so that the real gait's (0.43 m
+// in 0.43 s) peaks at 19 m/s^2, inside the walker's 20 m/s^2 fore-aft design box (cdli.yaml walker.max_lin_acc_m_s2).
 constexpr double kAdvanceStart = 0.08;
 constexpr double kAdvanceEnd = 0.92;
 // Landing height re-planned with the latest terrain until this fraction, then frozen.
@@ -48,7 +48,7 @@ constexpr double kReplanUntil = 0.8;
 constexpr double kReplanRate_m_s = 1.0;  // the planned landing height moves at most this fast
 constexpr double kReplanTiltUntil = 0.8;
 constexpr double kReplanTilt_rad_s = 1.0;  // the planned landing tilt turns at most this fast
-constexpr double kMinSwing_s = 0.15;     // a swing entered with less left holds its pose
+constexpr double kMinSwing_s = 0.15;       // a swing entered with less left holds its pose
 constexpr double kBeltFilter_s = 0.1;
 // The swing starts at the platform's lift-off velocity v0 (carried by the belt), so the leg's
 // damping does not kick it: v0 t exp(-t / tau) is added, zero at both ends, 1 cm at most.
@@ -114,8 +114,8 @@ bool Walker::ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& ter
   return true;
 }
 
-void Walker::swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, Pose& p_d,
-                             Vec3& v_d, Vec3& w_d) {
+void Walker::swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, Pose& p_d, Vec3& v_d,
+                             Vec3& w_d) {
   const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
   const double s = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
   const double sh = (s - kAdvanceStart) / (kAdvanceEnd - kAdvanceStart);
@@ -214,7 +214,8 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       for (int c = 0; c < 4; ++c) {
         const Vec3 o = Q * corner(c);
         double h = z_centre;
-        if (ground_lab_z(world_from_lab, terrain, x + o.x(), y + o.y(), z_centre + o.z(), h)) z = std::max(z, h - o.z());
+        if (ground_lab_z(world_from_lab, terrain, x + o.x(), y + o.y(), z_centre + o.z(), h))
+          z = std::max(z, h - o.z());
       }
       return z;
     };

@@ -17,8 +17,8 @@
 // everything runs on one thread in a fixed order, so the same seed gives the same bits.
 
 #include <array>
-#include <functional>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>

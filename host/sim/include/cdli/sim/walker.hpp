@@ -145,7 +145,7 @@ class Walker {
     mech::Pose start;
     mech::Vec3 target{mech::Vec3::Zero()};
     mech::Mat3 target_Q{mech::Mat3::Identity()};  // the landing orientation (flat on the terrain)
-    mech::Vec3 v0{mech::Vec3::Zero()};  // platform velocity at lift-off
+    mech::Vec3 v0{mech::Vec3::Zero()};            // platform velocity at lift-off
     double apex_z{0.0};
   };
   struct FootState {
