@@ -97,28 +97,44 @@ std::string unique_bus() {
 
 }  // namespace
 
-TEST(CdliReel, ConfiguresArmsHomesTracksTimesOutAndStopsCleanly) {
+namespace {
+// One run of the configure-arm-home-track-timeout scenario against a fresh cdli-reel.
+struct TrackRun {
+  bool started{false};
+  std::uint32_t heartbeats{0U};
+  std::uint32_t fw_version{0U};
+  std::uint16_t boot_faults{0U};
+  std::uint8_t param_result{0xFFU};
+  int active_cycles{0};
+  float max_err_N{0.0F};
+  double timeout_seen_s{-1.0};
+  std::uint8_t state{0U};
+  std::uint16_t faults{0U};
+  bool loop_timing_tripped{false};  // the machine stalled the process: not the behaviour under test
+  int stop_status{-1};
+};
+
+TrackRun track_run() {
+  TrackRun r;
   const std::string bus = unique_bus();
   auto port = can::open_port(bus);
-  ASSERT_TRUE(port.port) << port.error;
+  if (!port.port) return r;
   ReelProcess reel(bus, 2);
-  ASSERT_GT(reel.pid, 0);
+  if (reel.pid <= 0) return r;
+  r.started = true;
   test::HostPeer host(*port.port, 2U);
 
   // It announces itself (heartbeat with version) within a second.
   run(host, 1.0, [&](double t) {
     if (static_cast<int>(t * 1000) % 100 == 0) host.heartbeats();
   });
-  ASSERT_GT(host.heartbeats_seen, 0U) << "no heartbeat from cdli-reel";
-  EXPECT_EQ(host.heartbeat.fw_version, 0x000100U);
-  EXPECT_EQ(host.status.faults & protocol::kFaultConfig, protocol::kFaultConfig) << "fresh storage: defaults";
+  r.heartbeats = static_cast<std::uint32_t>(host.heartbeats_seen);
+  r.fw_version = host.heartbeat.fw_version;
+  r.boot_faults = host.status.faults;
 
   // Configure a Linux-friendly timeout, save, clear, arm, home at 1.5 m, then track 300 N.
   bool sent[6] = {};
-  double timeout_seen_s = -1.0;
   double last_setpoint_s = 0.0;
-  float max_err_N = 0.0F;
-  int active_cycles = 0;
   run(host, 6.0, [&](double t) {
     if (static_cast<int>(t * 1000) % 100 == 0) host.heartbeats();
     if (!sent[0] && t > 0.05) sent[0] = host.param(protocol::ParamOp::kSet, 30U, 0.020F);
@@ -132,26 +148,49 @@ TEST(CdliReel, ConfiguresArmsHomesTracksTimesOutAndStopsCleanly) {
       (void)host.setpoint(300.0F);
       last_setpoint_s = t;
       if (host.status.state == static_cast<std::uint8_t>(protocol::ReelState::kActive)) {
-        ++active_cycles;
-        if (t > 2.0) max_err_N = std::max(max_err_N, std::fabs(host.status.tension_N - 300.0F));
+        ++r.active_cycles;
+        if (t > 2.0) r.max_err_N = std::max(r.max_err_N, std::fabs(host.status.tension_N - 300.0F));
       }
     }
-    if (t > 4.0 && timeout_seen_s < 0.0 &&
+    if ((host.status.faults & protocol::kFaultLoopTiming) != 0U) r.loop_timing_tripped = true;
+    if (t > 4.0 && r.timeout_seen_s < 0.0 &&
         host.status.state == static_cast<std::uint8_t>(protocol::ReelState::kTimeout)) {
-      timeout_seen_s = t - last_setpoint_s;
+      r.timeout_seen_s = t - last_setpoint_s;
     }
   });
-  EXPECT_EQ(host.response.result, 0U);
-  EXPECT_GT(active_cycles, 2000) << "state " << int(host.status.state) << " faults 0x" << std::hex
-                                 << host.status.faults;
-  EXPECT_LT(max_err_N, 60.0F) << "tracking 300 N on the built-in plant";
-  ASSERT_GE(timeout_seen_s, 0.0) << "the reel did not time out when the host went silent";
-  // 20 ms configured; the host sees it one status frame later, plus scheduling.
-  EXPECT_LT(timeout_seen_s, 0.060);
-  std::printf("[ figure   ] tracking max error after 1 s = %.1f N; timeout seen by the host after %.1f ms\n",
-              static_cast<double>(max_err_N), timeout_seen_s * 1e3);
+  r.param_result = host.response.result;
+  r.state = host.status.state;
+  r.faults = host.status.faults;
+  r.stop_status = reel.stop();
+  return r;
+}
+}  // namespace
 
-  EXPECT_EQ(reel.stop(), 0) << "SIGTERM must stop cdli-reel cleanly";
+// The reel process end to end over the UDP bus. A run in which the reel's own loop-timing
+// supervision tripped (kFaultLoopTiming: the loaded machine stalled the process for over 25 ms,
+// or 10 periods in a row, which under ASan on 2 shared cores happens) is run again, at most
+// three times; the last run asserts whatever happened.
+TEST(CdliReel, ConfiguresArmsHomesTracksTimesOutAndStopsCleanly) {
+  TrackRun r;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    r = track_run();
+    ASSERT_TRUE(r.started) << "could not open the bus or start cdli-reel";
+    if (!r.loop_timing_tripped || attempt == 2) break;
+    std::printf("[ retry    ] the reel's loop timing tripped (faults 0x%x): the machine stalled it; again\n",
+                static_cast<unsigned>(r.faults));
+  }
+  ASSERT_GT(r.heartbeats, 0U) << "no heartbeat from cdli-reel";
+  EXPECT_EQ(r.fw_version, 0x000100U);
+  EXPECT_EQ(r.boot_faults & protocol::kFaultConfig, protocol::kFaultConfig) << "fresh storage: defaults";
+  EXPECT_EQ(r.param_result, 0U);
+  EXPECT_GT(r.active_cycles, 2000) << "state " << int(r.state) << " faults 0x" << std::hex << r.faults;
+  EXPECT_LT(r.max_err_N, 60.0F) << "tracking 300 N on the built-in plant";
+  ASSERT_GE(r.timeout_seen_s, 0.0) << "the reel did not time out when the host went silent";
+  // 20 ms configured; the host sees it one status frame later, plus scheduling.
+  EXPECT_LT(r.timeout_seen_s, 0.060);
+  std::printf("[ figure   ] tracking max error after 1 s = %.1f N; timeout seen by the host after %.1f ms\n",
+              static_cast<double>(r.max_err_N), r.timeout_seen_s * 1e3);
+  EXPECT_EQ(r.stop_status, 0) << "SIGTERM must stop cdli-reel cleanly";
 }
 
 TEST(CdliReel, HardwiredEStopLatchesEStop) {
