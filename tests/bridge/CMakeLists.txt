@@ -12,7 +12,7 @@ gtest_discover_tests(test_bridge_reel_entry TEST_PREFIX "bridge." PROPERTIES TIM
 # The DDS thread's waitset and the contact path through the bridge (in-memory buses, DDS on the
 # loopback config), also under the sanitizers.
 add_executable(test_bridge_dds test_bridge_dds.cpp)
-target_link_libraries(test_bridge_dds PRIVATE cdli_bridge GTest::gtest_main)
+target_link_libraries(test_bridge_dds PRIVATE cdli_bridge cdli_vem GTest::gtest_main)
 cdli_host(test_bridge_dds)
 gtest_discover_tests(test_bridge_dds TEST_PREFIX "bridge." PROPERTIES TIMEOUT 90
   ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/scripts/cyclonedds-loopback.xml")

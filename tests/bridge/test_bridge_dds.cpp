@@ -22,6 +22,7 @@
 #include "cdli/haptics/contact_dds.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/rt/periodic.hpp"
+#include "cdli/vem/vem.hpp"
 
 using namespace cdli;
 using Clock = std::chrono::steady_clock;
@@ -202,6 +203,41 @@ TEST(BridgeDds, PollModeTakesTheSameSetsWithoutAWaitset_TheComparison) {
   EXPECT_GE(taken, 40U);
   EXPECT_EQ(wakes, 0U);
   EXPECT_LT(stop_s, 5.0);
+}
+
+// The contact-set age counts full samples only (a heartbeat's stamp is its full sample's, up to
+// 100 ms old). By hand: a full sample, its heartbeats (+1, +2 ns) are not, the next full is, a
+// restarted VEM's older stamp is. Oracle: the VEM itself, a still foot on the floor queried at
+// 200 Hz for 1 s: the stamps of what it sends, fed in order, give exactly its own count of full
+// samples (a full, heartbeats every 10 ms, a refresh every 100 ms).
+TEST(BridgeContactAge, HeartbeatsAreNotCountedAsFreshContactSets) {
+  std::int64_t last = bridge::kNoFullSample;
+  EXPECT_TRUE(bridge::full_sample(5'000'000, last));
+  EXPECT_FALSE(bridge::full_sample(5'000'001, last));
+  EXPECT_FALSE(bridge::full_sample(5'000'002, last));
+  EXPECT_TRUE(bridge::full_sample(10'000'000, last));
+  EXPECT_TRUE(bridge::full_sample(1'000, last));  // a restarted VEM: its stamps start over
+
+  std::string err;
+  auto scene = vem::load_scene(std::string(CDLI_SCENE_DIR) + "/floor.yaml", err);
+  ASSERT_TRUE(scene) << err;
+  vem::Vem v(*scene);
+  Eigen::Isometry3d left = Eigen::Isometry3d::Identity();
+  left.translation() = Eigen::Vector3d(0.0, 0.1, -0.001);
+  Eigen::Isometry3d right = Eigen::Isometry3d::Identity();
+  right.translation() = Eigen::Vector3d(0.0, -0.3, 1.0);
+  std::int64_t seen = bridge::kNoFullSample;
+  int full_by_stamp = 0, full_by_vem = 0, heartbeats = 0;
+  for (int k = 0; k < 200; ++k) {
+    const vem::VemOutput& o = v.step(k * 5'000'000LL, {left, right}, Eigen::Isometry3d::Identity());
+    if (!o.send[0]) continue;
+    if (o.kind[0] == vem::SampleKind::kFull) ++full_by_vem;
+    if (o.kind[0] == vem::SampleKind::kHeartbeat) ++heartbeats;
+    if (bridge::full_sample(o.set[0].stamp_ns, seen)) ++full_by_stamp;
+  }
+  EXPECT_GE(heartbeats, 50);
+  EXPECT_GE(full_by_vem, 9);
+  EXPECT_EQ(full_by_stamp, full_by_vem);
 }
 
 // The contact-age statistics (rt::LatencyStats): the published copy is the owner's summary, and

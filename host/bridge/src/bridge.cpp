@@ -277,8 +277,10 @@ void Bridge::rt_loop() {
     for (std::size_t f = 0; f < 2; ++f) {
       if (inbox_[f]->take(sets[f])) {
         fresh[f] = &sets[f];
-        const std::int64_t age_ns = rt::mono_ns() - sets[f].stamp_ns;
-        if (age_ns >= 0 && age_ns < 1000000000LL) contact_age_.record(static_cast<double>(age_ns) * 1e-3);
+        if (full_sample(sets[f].stamp_ns, full_stamp_take_ns_[f])) {
+          const std::int64_t age_ns = rt::mono_ns() - sets[f].stamp_ns;
+          if (age_ns >= 0 && age_ns < 1000000000LL) contact_age_.record(static_cast<double>(age_ns) * 1e-3);
+        }
       }
     }
     // Compute and write (the controller sends the setpoints on the buses itself).
@@ -447,7 +449,9 @@ void Bridge::take_inputs() {
     const std::uint64_t acc = inbox_[f]->accepted();
     if (acc == inbox_seen_[f]) continue;
     inbox_seen_[f] = acc;
-    const std::int64_t age_ns = rt::mono_ns() - inbox_[f]->last_good().stamp_ns;
+    const std::int64_t stamp_ns = inbox_[f]->last_good().stamp_ns;
+    if (!full_sample(stamp_ns, full_stamp_handover_ns_[f])) continue;
+    const std::int64_t age_ns = rt::mono_ns() - stamp_ns;
     if (age_ns >= 0 && age_ns < 1000000000LL) contact_handover_age_.record(static_cast<double>(age_ns) * 1e-3);
     if (contact_handover_age_.histogram().count() % 100U == 1U) contact_handover_age_.publish();
   }

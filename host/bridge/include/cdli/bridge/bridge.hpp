@@ -12,6 +12,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -32,6 +33,20 @@
 #include "cdli/rt/spsc_queue.hpp"
 
 namespace cdli::bridge {
+
+// A VEM heartbeat repeats the last full sample with that sample's query stamp plus 1 ns per
+// repeat (docs/vem.md; at most max_hold / heartbeat, 10, repeats): a stamp within
+// kHeartbeatStampSpan_ns after the last full one is a heartbeat. True for a full sample, which
+// becomes the last one.
+inline constexpr std::int64_t kHeartbeatStampSpan_ns = 1000;
+inline constexpr std::int64_t kNoFullSample = std::numeric_limits<std::int64_t>::min();
+inline bool full_sample(std::int64_t stamp_ns, std::int64_t& last_full_ns) {
+  if (last_full_ns != kNoFullSample && stamp_ns >= last_full_ns && stamp_ns - last_full_ns <= kHeartbeatStampSpan_ns) {
+    return false;
+  }
+  last_full_ns = stamp_ns;
+  return true;
+}
 
 struct BridgeOptions {
   std::string config_path;             // cdli.yaml
@@ -197,6 +212,11 @@ class Bridge {
   std::atomic<LatchedReels> latched_{0U};
   std::atomic<std::uint64_t> clears_sent_{0U};
   std::uint32_t clear_countdown_{0U};  // real-time thread only
+  // The contact-set ages count the VEM's full samples only: a heartbeat repeats the last full
+  // sample with its query's stamp plus 1 ns per repeat (docs/vem.md), so its age is the hold (up
+  // to the VEM's 100 ms), not the path's latency. The stamp of the last full sample per foot:
+  std::array<std::int64_t, 2> full_stamp_take_ns_{kNoFullSample, kNoFullSample};      // real-time thread
+  std::array<std::int64_t, 2> full_stamp_handover_ns_{kNoFullSample, kNoFullSample};  // DDS thread
   rt::LatencyStats contact_age_{};
   rt::LatencyStats contact_handover_age_{};    // DDS thread
   std::array<std::uint64_t, 2> inbox_seen_{};  // DDS thread: accepted() at the last look
