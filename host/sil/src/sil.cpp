@@ -1046,9 +1046,7 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
       error = "sil: gait: " + error;
       return nullptr;
     }
-    sim::WalkerConfig wc = sim::WalkerConfig::from_machine(im->machine);
-    if (cfg.walker_edit) cfg.walker_edit(wc);
-    im->walker = std::make_unique<sim::Walker>(wc, std::move(*gs));
+    im->walker = std::make_unique<sim::Walker>(sim::WalkerConfig::from_machine(im->machine), std::move(*gs));
   }
   for (const FaultSpec& f : cfg.faults) {
     FaultOutcome o{};

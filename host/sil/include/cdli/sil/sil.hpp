@@ -18,7 +18,6 @@
 
 #include <array>
 #include <cstdint>
-#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -62,8 +61,6 @@ struct SilConfig {
   double gait_cadence_steps_min{105.0};
   double body_mass_kg{67.0};
   double walk_from_s{0.5};  // the walker starts this long after the machine is ACTIVE
-  // Edits the walker's configuration after it is derived from the machine (tests, experiments).
-  std::function<void(sim::WalkerConfig&)> walker_edit;
   // The host controller's configuration (HostKind::kController): the shipped defaults unless a
   // test or an option changes them.
   control::MachineControllerConfig controller{};
