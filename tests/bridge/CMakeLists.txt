@@ -9,6 +9,12 @@ target_link_libraries(test_bridge_reel_entry PRIVATE cdli_bridge GTest::gtest_ma
 cdli_host(test_bridge_reel_entry)
 gtest_discover_tests(test_bridge_reel_entry TEST_PREFIX "bridge." PROPERTIES TIMEOUT 60)
 
+# The flight recorder: its ring, its file and its cycle's allocations (none), also under the sanitizers.
+add_executable(test_bridge_recorder test_recorder.cpp)
+target_link_libraries(test_bridge_recorder PRIVATE cdli_bridge cdli_test_alloc GTest::gtest_main)
+cdli_host(test_bridge_recorder)
+gtest_discover_tests(test_bridge_recorder TEST_PREFIX "bridge." PROPERTIES TIMEOUT 60)
+
 # The DDS thread's waitset and the contact path through the bridge (in-memory buses, DDS on the
 # loopback config), also under the sanitizers.
 add_executable(test_bridge_dds test_bridge_dds.cpp)

@@ -19,6 +19,27 @@
 
 namespace cdli::control::testing {
 
+// A reel's port whose transmit side can be muted: the reel runs and hears the host, but its
+// frames are lost (a bus glitch), unlike `FwReel::silent` (a board that stops running).
+class MutablePort final : public can::CanPort {
+ public:
+  explicit MutablePort(std::unique_ptr<can::CanPort> inner) : inner_(std::move(inner)) {}
+  bool mute{false};
+  [[nodiscard]] can::PortStatus send(const can::Frame& f) override {
+    return mute ? can::PortStatus::kOk : inner_->send(f);
+  }
+  [[nodiscard]] can::PortStatus receive(can::Frame& f) override { return inner_->receive(f); }
+  [[nodiscard]] can::PortStatus set_filters(const can::Filter* filters, std::size_t n) override {
+    return inner_->set_filters(filters, n);
+  }
+  [[nodiscard]] can::BusState bus_state() const override { return inner_->bus_state(); }
+  [[nodiscard]] const can::PortCounters& counters() const override { return inner_->counters(); }
+  [[nodiscard]] const char* name() const override { return inner_->name(); }
+
+ private:
+  std::unique_ptr<can::CanPort> inner_;
+};
+
 struct FwReel {
   fwtest::FakeClock* clock;
   fwtest::FakeWatchdog wd;
@@ -28,7 +49,7 @@ struct FwReel {
   fw::hal::BoardFacts facts{"lockstep", 1000U, 0.05F, 3U, 3000U, false, 12U, 1.0F};
   plant::ReelPlant plant;
   fwtest::PlantIo io;
-  std::unique_ptr<can::CanPort> port;
+  std::unique_ptr<MutablePort> port;
   std::unique_ptr<fw::hal::Hal> hal;
   std::unique_ptr<fw::ReelController> ctl;
   bool silent{false};  // a reel that stopped answering: not stepped
@@ -38,7 +59,7 @@ struct FwReel {
       : clock(&c), plant(fwtest::PlantRig::make_params()), io(plant) {
     plant.reset(far_end_m, 40.0);
     plant.set_brake(true);
-    port = can::open_port(bus).port;
+    port = std::make_unique<MutablePort>(can::open_port(bus).port);
     fw::ParamStore ps(storage, fw::kReelParamsVersion);
     fw::ReelParams p{};
     p.control = fw::default_control_params(1000.0F);

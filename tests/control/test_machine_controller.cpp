@@ -174,3 +174,113 @@ TEST(MachineController, TheWholeRunFromBootToAStopAllocatesNothing) {
   EXPECT_EQ(r.mc.output().platform[1].stop, StopPhase::kStopped);
   EXPECT_GT(r.mc.output().cycle, static_cast<std::uint64_t>(extra));
 }
+
+// The IMU's sample times (SampleClock): its sequence counter times its period, never the
+// host's jittered cycle times; a repeat keeps its time to the bit.
+TEST(SampleClock, FreshSamplesAreOnePeriodApartWhateverTheCycleJitter) {
+  SampleClock c(1e-3);
+  const double now[] = {72000.0, 72000.00164, 72000.00204, 72000.00304};  // a late wake, then its catch-up
+  double last = c.update(0U, 7U, now[0]);
+  EXPECT_EQ(last, now[0]);
+  for (int k = 1; k < 4; ++k) {
+    const double t = c.update(0U, static_cast<std::uint8_t>(7 + k), now[k]);
+    EXPECT_NEAR(t - last, 1e-3, 1e-9) << k;
+    last = t;
+  }
+}
+
+TEST(SampleClock, ARepeatedSampleKeepsItsTimeExactlyAndADuplicateFrameToo) {
+  SampleClock c(1e-3);
+  const double t0 = c.update(0U, 200U, 72000.0);
+  // Not received again for two cycles, whose lengths differ (the old arithmetic, now - age * dt,
+  // moved the sample's time by a rounding error or by the jitter).
+  EXPECT_EQ(c.update(1U, 200U, 72000.00133), t0);
+  EXPECT_EQ(c.update(2U, 200U, 72000.00198), t0);
+  // The same frame received again (same counter): the same sample.
+  EXPECT_EQ(c.update(0U, 200U, 72000.0030), t0);
+}
+
+TEST(SampleClock, ALostSampleCountsItsPeriodAndTheCounterWrapsAt256) {
+  SampleClock c(1e-3);
+  const double t0 = c.update(0U, 254U, 10.0);
+  EXPECT_NEAR(c.update(0U, 1U, 10.0031) - t0, 3e-3, 1e-12);  // 254 -> 255 lost -> 0 lost -> 1
+}
+
+TEST(SampleClock, AfterASilenceLongEnoughToWrapTheCounterItReanchorsOnTheCycle) {
+  SampleClock c(1e-3);
+  EXPECT_EQ(c.update(kNeverSeen, 0U, 5.0), 5.0);  // never seen: the cycle's time, nothing kept
+  (void)c.update(0U, 10U, 5.001);
+  for (std::uint32_t a = 1U; a <= 300U; ++a) (void)c.update(a, 10U, 5.001 + 1e-3 * a);
+  EXPECT_EQ(c.update(0U, 11U, 5.5), 5.5);  // 300 periods later: seq 11 is not "one period on"
+}
+
+// GIVEN both platforms ACTIVE WHEN reel 2 of the left platform runs on but its frames are lost
+// for `lost` cycles THEN the host raises kHazReelSilent after reel_stale_cycles and puts its cable
+// at tau_min in the OTD at once; a silence shorter than the ride-through ends with the reel
+// re-admitted and no stop, a longer one stops that platform only.
+namespace {
+struct SilenceOutcome {
+  int detected_after{-1};  // cycles from the mute to kHazReelSilent
+  bool redistributed{false};
+  int stop_after{-1};  // cycles from the mute to the stop's start; -1: none
+  std::uint64_t recoveries{0};
+  std::uint16_t hazards_at_end{0};
+};
+SilenceOutcome lose_frames(Rig& r, int lost, int after) {
+  SilenceOutcome s;
+  for (int i = 0; i < 100; ++i) (void)r.cycle();
+  r.m.reel(0, 2).port->mute = true;
+  for (int i = 0; i < lost + after; ++i) {
+    if (i == lost) r.m.reel(0, 2).port->mute = false;
+    const MachineOutputs& o = r.cycle();
+    const PlatformReport& rep = o.platform[0];
+    if (s.detected_after < 0 && (rep.hazards_now & kHazReelSilent) != 0U) s.detected_after = i + 1;
+    if ((rep.equality_cables & (1U << 2U)) != 0U) s.redistributed = true;
+    if (s.stop_after < 0 && rep.stop != StopPhase::kNone) s.stop_after = i + 1;
+  }
+  s.recoveries = r.mc.output().platform[0].reel_silent_recoveries;
+  s.hazards_at_end = r.mc.output().platform[0].hazards;
+  return s;
+}
+}  // namespace
+
+TEST(MachineController, AReelSilentForLessThanTheRideThroughIsRedistributedThenReadmittedWithoutAStop) {
+  Rig r("ctl-mc-ride-a");
+  r.to_active();
+  const SilenceOutcome s = lose_frames(r, 12, 100);
+  EXPECT_GE(s.detected_after, 3);  // a status at most reel_stale_cycles old is still used
+  EXPECT_LE(s.detected_after, 5);
+  EXPECT_TRUE(s.redistributed);
+  EXPECT_EQ(s.stop_after, -1);
+  EXPECT_EQ(s.recoveries, 1U);
+  EXPECT_EQ(s.hazards_at_end, 0U);
+  EXPECT_EQ(r.mc.state(), HostState::kActive);
+  EXPECT_EQ(r.mc.output().platform[0].equality_cables, 0U);
+  for (int n = 0; n < 8; ++n) EXPECT_EQ(r.m.reel(0, n).ctl->state(), ReelState::kActive) << "reel " << n;
+}
+
+TEST(MachineController, AReelSilentForTheRideThroughStopsItsPlatformWhileTheOtherTracks) {
+  Rig r("ctl-mc-ride-b");
+  r.to_active();
+  const std::uint32_t ride = MachineControllerConfig{}.safety.reel_silent_stop_cycles;
+  const SilenceOutcome s = lose_frames(r, 40, 20);
+  ASSERT_GE(s.detected_after, 3);
+  // The stop starts when the silence has lasted the ride-through, counted from its detection.
+  EXPECT_EQ(s.stop_after, s.detected_after + static_cast<int>(ride) - 1);
+  EXPECT_EQ(s.recoveries, 0U);
+  EXPECT_NE(s.hazards_at_end & kHazReelSilent, 0U);
+  EXPECT_EQ(r.mc.state(), HostState::kSafeStop);
+  EXPECT_EQ(r.mc.output().platform[1].stop, StopPhase::kNone);
+  EXPECT_EQ(r.mc.output().platform[1].hazards, 0U);
+}
+
+TEST(MachineController, WithTheRideThroughOffASilentReelStopsAtDetection) {
+  MachineControllerConfig c = no_sensors();
+  c.safety.reel_silent_stop_cycles = 0U;
+  Rig r("ctl-mc-ride-c", c);
+  r.to_active();
+  const SilenceOutcome s = lose_frames(r, 12, 20);
+  ASSERT_GE(s.detected_after, 3);
+  EXPECT_EQ(s.stop_after, s.detected_after);
+  EXPECT_EQ(s.recoveries, 0U);
+}

@@ -5,6 +5,8 @@
 // differencing L = Q I Q^T omega).
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "cdli/mechanics/compensation.hpp"
 #include "cdli/mechanics/kinematics.hpp"
 #include "oracles.hpp"
@@ -92,4 +94,62 @@ TEST(Compensation, ImuEstimateOfCentreOfMassAccelerationOnTrajectory) {
   }
   // omega_dot is a backward difference over 1 ms: first order, so a few mm/s^2 here.
   EXPECT_LT(worst, 0.05);
+}
+
+TEST(Compensation, ImuEstimate_TheSameSampleAgainWithANoisyOrientationKeepsItsDerivative) {
+  // GIVEN a platform turning at a steady omega_dot, sampled every 1 ms
+  const Machine m = shipped_machine();
+  const PlatformModel& pm = m.platform[0];
+  ImuEstimator est;
+  const Vec3 alpha_imu(2.0, -1.0, 0.5);  // rad/s^2, IMU axes
+  const Mat3 Q = rpy_to_matrix(0.01, -0.02, 0.0);
+  CmMotion last;
+  double t = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    ImuSample s;
+    s.specific_force_imu_m_s2 = Vec3(0.0, 0.0, kGravity_m_s2);
+    s.gyro_imu_rad_s = alpha_imu * t;
+    s.t_s = t;
+    last = est.update(pm, Q, s);
+    t += 1e-3;
+  }
+  ASSERT_TRUE(last.valid);
+  const Vec3 oracle = Q * pm.imu_rot_PF * alpha_imu;
+  EXPECT_LT((last.omega_dot_rad_s2 - oracle).norm(), 1e-9);
+  // WHEN the same sample comes again (no new one this cycle) with the DKP's orientation moved by
+  // 1e-6 rad, at its own time and at its time plus one rounding error (what the old cycle-time
+  // arithmetic produced)
+  ImuSample again;
+  again.specific_force_imu_m_s2 = Vec3(0.0, 0.0, kGravity_m_s2);
+  again.gyro_imu_rad_s = alpha_imu * (t - 1e-3);
+  again.t_s = t - 1e-3;
+  const Mat3 Q_noisy = rpy_to_matrix(0.01 + 1e-6, -0.02, 1e-6);
+  const CmMotion same = est.update(pm, Q_noisy, again);
+  again.t_s = std::nextafter(again.t_s, 1.0);
+  const CmMotion later = est.update(pm, Q_noisy, again);
+  // THEN the first keeps the derivative; the second differentiates the sample against itself in
+  // the IMU's axes, which is zero, not the 1e5 rad/s^2 of a difference of two orientations.
+  ASSERT_TRUE(same.valid);
+  EXPECT_LT((same.omega_dot_rad_s2 - oracle).norm(), 1e-4);
+  ASSERT_TRUE(later.valid);
+  EXPECT_LT(later.omega_dot_rad_s2.norm(), 1e-9);
+  EXPECT_LT((later.a_cm_m_s2 - same.a_cm_m_s2).norm(), 0.1);
+}
+
+TEST(Compensation, ImuEstimate_AnEarlierSampleTimeStartsAgainWithoutADerivative) {
+  const Machine m = shipped_machine();
+  const PlatformModel& pm = m.platform[0];
+  ImuEstimator est;
+  ImuSample s;
+  s.specific_force_imu_m_s2 = Vec3(0.0, 0.0, kGravity_m_s2);
+  s.t_s = 1.0;
+  (void)est.update(pm, Mat3::Identity(), s);
+  s.t_s = 1.001;
+  s.gyro_imu_rad_s = Vec3(0.001, 0.0, 0.0);
+  EXPECT_TRUE(est.update(pm, Mat3::Identity(), s).valid);
+  s.t_s = 0.5;  // the clock went back
+  s.gyro_imu_rad_s = Vec3(3.0, 0.0, 0.0);
+  const CmMotion r = est.update(pm, Mat3::Identity(), s);
+  EXPECT_FALSE(r.valid);
+  EXPECT_EQ(r.omega_dot_rad_s2.norm(), 0.0);
 }

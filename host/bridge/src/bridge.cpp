@@ -165,6 +165,7 @@ std::string Bridge::open(const BridgeOptions& opt) {
       machine_, std::array<control::ReelLink*, 4>{links_[0].get(), links_[1].get(), links_[2].get(), links_[3].get()},
       opt.control);
   stats_ = std::make_unique<rt::CycleStats>(kPeriodNs);
+  if (opt.recorder_cycles > 0U) recorder_ = std::make_unique<CycleRecorder>(opt.recorder_cycles);
   inbox_[0] = std::make_unique<haptics::ContactInbox>(0U);
   inbox_[1] = std::make_unique<haptics::ContactInbox>(1U);
   if (opt.dds) {
@@ -285,6 +286,7 @@ void Bridge::rt_loop() {
     }
     // Compute and write (the controller sends the setpoints on the buses itself).
     const control::MachineOutputs& out = ctl_->step(static_cast<double>(wake) * 1e-9, dt_s, fresh);
+    if (recorder_) recorder_->record(static_cast<double>(wake) * 1e-9, dt_s, *ctl_, out, links);
     // The start-up self-test's latched-reel check: the controller's READY admits latched reels
     // (its arming sequence would clear them); the bridge holds SELF_TEST until none is latched.
     latched_now = latched_reels(links);
@@ -298,6 +300,7 @@ void Bridge::rt_loop() {
                   std::memory_order_relaxed);  // static strings only
     // Hand over to the non-real-time side: never waits; a full queue is a counted drop.
     for (std::size_t p = 0; p < 2; ++p) {
+      recoveries_[p].store(out.platform[p].reel_silent_recoveries, std::memory_order_relaxed);
       const std::uint16_t appeared = static_cast<std::uint16_t>(out.platform[p].hazards & ~last_hazards[p]);
       last_hazards[p] = out.platform[p].hazards;
       if (appeared != 0U) {

@@ -2,7 +2,8 @@
 // cdli-bridge: the live system's host at 1 kHz (docs/bridge.md).
 //   cdli-bridge [--config FILE] (--udp-base PORT | --buses L0,L1,R0,R1) [--machine NAME]
 //               [--domain N] [--token FILE] [--fifo PRIO] [--cpu N] [--no-mlock] [--no-sensors]
-//               [--auto-arm] [--run-for-s S] [--no-dds] [--dds-poll-ms N]
+//               [--auto-arm] [--run-for-s S] [--no-dds] [--dds-poll-ms N] [--recorder FILE [--recorder-s S]]
+#include <array>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -24,11 +25,14 @@ int usage() {
       "usage: cdli-bridge [--config FILE] (--udp-base PORT | --buses L0,L1,R0,R1) [--machine NAME]\n"
       "                   [--domain N] [--token FILE] [--fifo PRIO] [--cpu N] [--no-mlock] [--no-sensors]\n"
       "                   [--auto-arm] [--run-for-s S] [--no-dds] [--dds-poll-ms N]\n"
+      "                   [--recorder FILE [--recorder-s S]]\n"
       "  --udp-base PORT  the four buses on udp:239.255.0.1:PORT..PORT+3 (left 0, left 1, right 0, right 1)\n"
       "  --buses ...      four CanPort specs, e.g. socketcan:can0,socketcan:can1,socketcan:can2,socketcan:can3\n"
       "  --auto-arm       arm once the self-test passes and activate once armed (demo, tests); never clears\n"
       "                   a latched reel (the operator's clear faults does)\n"
-      "  --dds-poll-ms N  the DDS thread polls every N ms instead of waiting on its waitset (comparison)\n");
+      "  --dds-poll-ms N  the DDS thread polls every N ms instead of waiting on its waitset (comparison)\n"
+      "  --recorder FILE  keep the last S s (default 10) of cycles (pose, twist, wrench, setpoints, each reel's\n"
+      "                   status and age) and write them to FILE as CSV at exit\n");
   return 2;
 }
 }  // namespace
@@ -38,6 +42,8 @@ int main(int argc, char** argv) {
   opt.config_path = CDLI_DEFAULT_CONFIG;
   double run_for_s = 0.0;
   bool auto_arm = false;
+  std::string recorder_path;
+  double recorder_s = 10.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool v = i + 1 < argc;
@@ -75,6 +81,11 @@ int main(int argc, char** argv) {
       run_for_s = std::atof(argv[++i]);
     } else if (a == "--no-dds") {
       opt.dds = false;
+    } else if (a == "--recorder" && v) {
+      recorder_path = argv[++i];
+    } else if (a == "--recorder-s" && v) {
+      recorder_s = std::atof(argv[++i]);
+      if (!(recorder_s > 0.0 && recorder_s <= 600.0)) return usage();
     } else if (a == "--dds-poll-ms" && v) {
       opt.dds_poll_ms = std::atoi(argv[++i]);
       if (opt.dds_poll_ms < 1 || opt.dds_poll_ms > 1000) return usage();
@@ -85,6 +96,7 @@ int main(int argc, char** argv) {
   for (const std::string& b : opt.buses) {
     if (b.empty()) return usage();
   }
+  if (!recorder_path.empty()) opt.recorder_cycles = static_cast<std::size_t>(recorder_s * 1000.0);
   cdli::bridge::Bridge bridge;
   const std::string err = bridge.open(opt);
   if (!err.empty()) {
@@ -98,6 +110,7 @@ int main(int argc, char** argv) {
   bool reported = false;
   cdli::control::HostState last = cdli::control::HostState::kBoot;
   cdli::bridge::LatchedReels last_latched = 0U;
+  std::array<std::uint64_t, 2> last_recoveries{};
   while (g_stop == 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!reported && bridge.cycles() > 10U) {
@@ -134,11 +147,30 @@ int main(int argc, char** argv) {
       std::printf("cdli-bridge: platform %u hazards 0x%04x %s\n", e.platform, e.hazards, e.text.data());
       std::fflush(stdout);
     }
+    for (int p = 0; p < 2; ++p) {
+      const std::uint64_t n = bridge.reel_silent_recoveries(p);
+      if (n != last_recoveries[static_cast<std::size_t>(p)]) {
+        std::printf(
+            "cdli-bridge: platform %d: the silent reel was heard again within the ride-through: re-admitted "
+            "(%llu so far)\n",
+            p, static_cast<unsigned long long>(n));
+        std::fflush(stdout);
+        last_recoveries[static_cast<std::size_t>(p)] = n;
+      }
+    }
     if (run_for_s > 0.0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= run_for_s) {
       break;
     }
   }
   bridge.stop();
+  if (const cdli::bridge::CycleRecorder* rec = bridge.recorder(); rec != nullptr) {
+    const std::string werr = rec->write_csv(recorder_path);
+    if (werr.empty()) {
+      std::printf("cdli-bridge: flight recorder (%zu cycles) written to %s\n", rec->rows(), recorder_path.c_str());
+    } else {
+      std::fprintf(stderr, "cdli-bridge: %s\n", werr.c_str());
+    }
+  }
   cdli::rt::CycleSummary st;
   if (bridge.stats(st)) {
     std::printf("cdli-bridge: %llu cycles, %.3f %% outside +-5 %%, compute p50 %.0f us p99.9 %.0f us max %.0f us\n",

@@ -50,6 +50,27 @@ constexpr std::uint8_t kImuFaultBit = 1U << 1U;  // ImuSample.status bit 1
 
 }  // namespace
 
+double SampleClock::update(std::uint32_t age, std::uint8_t seq, double now_s) {
+  if (age != 0U) {
+    // Nothing new: the newest sample keeps its time. The silence is counted so that a counter that
+    // may have wrapped (128 periods) re-anchors on the cycle's time instead.
+    if (silent_ < 0xFFFFFFFFU) ++silent_;
+    return have_ ? t_s_ : now_s;
+  }
+  const bool wrapped = silent_ >= 127U;
+  silent_ = 0U;
+  if (!have_ || wrapped) {
+    t_s_ = now_s;
+  } else {
+    // The periods since the last sample; 0 is the same frame again (its time stands).
+    const auto periods = static_cast<std::uint8_t>(seq - seq_);
+    t_s_ += static_cast<double>(periods) * period_s_;
+  }
+  seq_ = seq;
+  have_ = true;
+  return t_s_;
+}
+
 MachineController::MachineController(const mech::Machine& machine, std::array<ReelLink*, 4> links,
                                      const MachineControllerConfig& cfg)
     : machine_(machine),
@@ -59,6 +80,7 @@ MachineController::MachineController(const mech::Machine& machine, std::array<Re
       seq_{{Sequencer({links[0], links[1]}, home_lengths(machine, 0), with_cable(cfg.sequencer, machine, cfg.platform)),
             Sequencer({links[2], links[3]}, home_lengths(machine, 1),
                       with_cable(cfg.sequencer, machine, cfg.platform))}},
+      imu_clock_{{SampleClock(cfg.imu_period_s), SampleClock(cfg.imu_period_s)}},
       washout_(cfg.washout) {
   // The home pose must hold the platform with margin (self-test): the OTD of its weight there.
   for (int k = 0; k < 2; ++k) {
@@ -128,8 +150,8 @@ void MachineController::fill_inputs(int k, double now_s, double dt_s, const hapt
         in.imu.specific_force_imu_m_s2(i) = static_cast<double>(s.imu.accel_mps2[static_cast<std::size_t>(i)]);
         in.imu.gyro_imu_rad_s(i) = static_cast<double>(s.imu.gyro_radps[static_cast<std::size_t>(i)]);
       }
-      // The sample's time: this cycle's, less the cycles it waited (an old sample repeats its time).
-      in.imu.t_s = now_s - static_cast<double>(s.imu_age == kNeverSeen ? 0U : s.imu_age) * dt_s;
+      // The sample's time on the IMU's own clock (SampleClock): a repeat keeps its time exactly.
+      in.imu.t_s = imu_clock_[static_cast<std::size_t>(k)].update(s.imu_age, s.imu.seq, now_s);
     }
   }
   in.contact_set = set;
@@ -379,11 +401,27 @@ const MachineOutputs& MachineController::step(double now_s, double dt_s,
       const auto ku = static_cast<std::size_t>(k);
       PlatformReport& rep = out_.platform[ku];
       rep.hazards_now = detect(k);
+      rep.equality_cables = in_[ku].equality_cables;
       if (rep.hazards_now != 0U) {
         rep.hazards = static_cast<std::uint16_t>(rep.hazards | rep.hazards_now);
         if (rep.first_hazard_s < 0.0) rep.first_hazard_s = now_s;
       }
-      const std::uint16_t stop_causes = static_cast<std::uint16_t>(rep.hazards_now & ~kHazVemSilent);
+      auto stop_causes = static_cast<std::uint16_t>(rep.hazards_now & ~kHazVemSilent);
+      // The reel-silent ride-through (SafetyConfig::reel_silent_stop_cycles).
+      if ((rep.hazards_now & kHazReelSilent) != 0U) {
+        if (rep.silent_run < 0xFFFFFFFFU) ++rep.silent_run;
+        if (tracking_[ku] && rep.stop == StopPhase::kNone && rep.silent_run < cfg_.safety.reel_silent_stop_cycles) {
+          stop_causes = static_cast<std::uint16_t>(stop_causes & ~kHazReelSilent);
+        }
+      } else if (rep.silent_run > 0U) {
+        if (rep.stop == StopPhase::kNone) {
+          // Heard again, and not latched or faulted (that is kHazReelFault, a stop): re-admitted.
+          ++rep.reel_silent_recoveries;
+          rep.hazards = static_cast<std::uint16_t>(rep.hazards & ~kHazReelSilent);
+          if (rep.hazards == 0U) rep.first_hazard_s = -1.0;
+        }
+        rep.silent_run = 0U;
+      }
       const bool in_sequence = out_.state == HostState::kReady || out_.state == HostState::kArmed ||
                                out_.state == HostState::kActive || out_.state == HostState::kSafeStop;
       if (stop_causes != 0U && rep.stop == StopPhase::kNone && in_sequence) {

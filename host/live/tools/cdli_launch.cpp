@@ -351,7 +351,9 @@ int main(int argc, char** argv) {
   }
   Child br;
   br.name = "cdli-bridge";
-  br.args = {CDLI_BRIDGE_BIN, "--udp-base", std::to_string(udp_base), "--domain", std::to_string(domain)};
+  // The last 10 s of cycles beside the sim's: the host's side of a failure.
+  br.args = {CDLI_BRIDGE_BIN,        "--udp-base", std::to_string(udp_base),        "--domain",
+             std::to_string(domain), "--recorder", run_dir + "/bridge-recorder.csv"};
   if (auto_arm) br.args.emplace_back("--auto-arm");
   if (!sim_on) br.args.emplace_back("--no-sensors");  // no F/T or IMU node without the sim
   // The operator token: made here before the bridge starts, so that the launcher can sign the
@@ -597,6 +599,7 @@ int main(int argc, char** argv) {
   bridge_tail.path = run_dir + "/bridge.log";
   std::string bridge_state = "-";
   std::uint64_t hazard_lines = 0;
+  std::uint64_t readmitted = 0;  // reel silences that ended within the ride-through (no stop)
   std::vector<std::string> hazards;
   double active_since = -1.0;
   double active_total_s = 0.0;
@@ -613,6 +616,9 @@ int main(int argc, char** argv) {
       if (rest.rfind("platform ", 0) == 0 && rest.find("hazards") != std::string::npos) {
         ++hazard_lines;
         if (hazards.size() < 256U) hazards.push_back(std::to_string(since()) + " s: " + line);
+        std::printf("%scdli-launch: %.3f s: %s\n", tty ? "\n" : "", since(), line.c_str());
+      } else if (rest.rfind("platform ", 0) == 0 && rest.find("re-admitted") != std::string::npos) {
+        ++readmitted;
         std::printf("%scdli-launch: %.3f s: %s\n", tty ? "\n" : "", since(), line.c_str());
       } else if (rest.find(' ') == std::string::npos) {
         if (rest == "ACTIVE") active_since = since();
@@ -668,9 +674,11 @@ int main(int argc, char** argv) {
     if (c.restarts > 0) std::printf("cdli-launch: %s restarted %d times\n", c.name.c_str(), c.restarts);
   }
   std::printf(
-      "cdli-launch: ran %.1f s, bridge ACTIVE %.1f s, %llu hazard events (%.2f per hour of ACTIVE), logs in %s\n",
+      "cdli-launch: ran %.1f s, bridge ACTIVE %.1f s, %llu hazard events (%.2f per hour of ACTIVE), %llu silent reels "
+      "re-admitted, logs in %s\n",
       ran_s, active_total_s, static_cast<unsigned long long>(hazard_lines),
-      active_total_s > 0.0 ? static_cast<double>(hazard_lines) * 3600.0 / active_total_s : 0.0, run_dir.c_str());
+      active_total_s > 0.0 ? static_cast<double>(hazard_lines) * 3600.0 / active_total_s : 0.0,
+      static_cast<unsigned long long>(readmitted), run_dir.c_str());
   // The run's report: what happened and the live timing figures each process printed at its end.
   auto last_line_with = [](const std::string& path, const std::string& text) {
     std::ifstream f(path);
@@ -692,7 +700,7 @@ int main(int argc, char** argv) {
   std::ofstream rep(run_dir + "/summary.json");
   rep << "{\n  \"ran_s\": " << ran_s << ",\n  \"bridge_active_s\": " << active_total_s
       << ",\n  \"bridge_final_state\": " << js(bridge_state) << ",\n  \"hazard_events\": " << hazard_lines
-      << ",\n  \"hazards\": [";
+      << ",\n  \"reels_readmitted\": " << readmitted << ",\n  \"hazards\": [";
   for (std::size_t i = 0; i < hazards.size(); ++i) rep << (i == 0U ? "" : ", ") << js(hazards[i]);
   rep << "],\n  \"processes\": [";
   bool first = true;

@@ -40,14 +40,26 @@ CmMotion ImuEstimator::update(const PlatformModel& pm, const Mat3& Q, const ImuS
   const Mat3 R = Q * pm.imu_rot_PF;  // IMU axes -> G_g
   m.omega_rad_s = R * s.gyro_imu_rad_s;
   const Vec3 a_imu = R * s.specific_force_imu_m_s2 + kG;
-  if (have_prev_ && s.t_s > prev_t_) {
-    m.omega_dot_rad_s2 = (m.omega_rad_s - prev_omega_) / (s.t_s - prev_t_);
+  if (!have_prev_ || s.t_s < prev_t_) {
+    // First sample, or a clock that went back: start again.
+    dot_valid_ = false;
+    prev_gyro_ = s.gyro_imu_rad_s;
+    prev_t_ = s.t_s;
+    have_prev_ = true;
+  } else if (s.t_s > prev_t_) {
+    // Differentiated in the IMU's axes: d(R w)/dt = R dw/dt, since dR/dt w = (R w) x (R w) = 0.
+    // In G_g the DKP's orientation noise (R) would enter the difference as well.
+    omega_dot_imu_ = (s.gyro_imu_rad_s - prev_gyro_) / (s.t_s - prev_t_);
+    dot_valid_ = true;
+    prev_gyro_ = s.gyro_imu_rad_s;
+    prev_t_ = s.t_s;
+  }
+  // s.t_s == prev_t_: the same sample again; its derivative stands.
+  if (dot_valid_) {
+    m.omega_dot_rad_s2 = R * omega_dot_imu_;
     m.valid = true;
   }
   m.a_cm_m_s2 = point_acceleration(a_imu, m.omega_rad_s, m.omega_dot_rad_s2, Q, pm.com_PF - pm.imu_PF);
-  prev_omega_ = m.omega_rad_s;
-  prev_t_ = s.t_s;
-  have_prev_ = true;
   return m;
 }
 

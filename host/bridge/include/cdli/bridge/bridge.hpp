@@ -20,6 +20,7 @@
 
 #include "can/can_backends.hpp"
 #include "cdli/bridge/dds_waiter.hpp"
+#include "cdli/bridge/recorder.hpp"
 #include "cdli/bridge/reel_entry.hpp"
 #include "cdli/control/machine_controller.hpp"
 #include "cdli/control/reel_link.hpp"
@@ -61,6 +62,8 @@ struct BridgeOptions {
   // 0: the DDS thread waits on a waitset (contact sets and commands taken on arrival); N > 0:
   // it sleeps N ms between polls, as before the waitset (kept to measure the difference).
   int dds_poll_ms{0};
+  // The flight recorder's length in cycles (the last ones are kept); 0: off. Allocated by open().
+  std::size_t recorder_cycles{0};
 };
 
 // Reels latched in TIMEOUT, FAULT or ESTOP, 4 bits per reel (platform * 8 + node): the ReelState
@@ -136,6 +139,13 @@ class Bridge {
   // The DDS thread's wake-ups by a sample (waitset mode; 0 in poll mode) and the wait's errors.
   [[nodiscard]] std::uint64_t dds_data_wakes() const { return waiter_ ? waiter_->data_wakes() : 0U; }
   [[nodiscard]] std::uint64_t dds_wait_errors() const { return waiter_ ? waiter_->errors() : 0U; }
+  // Silent reels heard again within the ride-through and re-admitted, per platform
+  // (control::SafetyConfig::reel_silent_stop_cycles; each such silence also raised kHazReelSilent).
+  [[nodiscard]] std::uint64_t reel_silent_recoveries(int platform) const {
+    return recoveries_[static_cast<std::size_t>(platform & 1)].load(std::memory_order_relaxed);
+  }
+  // The flight recorder (BridgeOptions::recorder_cycles), or null; read it after stop().
+  [[nodiscard]] const CycleRecorder* recorder() const { return running_.load() ? nullptr : recorder_.get(); }
 
  private:
   void rt_loop();
@@ -170,6 +180,7 @@ class Bridge {
   std::array<std::unique_ptr<control::ReelLink>, 4> links_{};
   std::unique_ptr<control::MachineController> ctl_;
   std::unique_ptr<rt::CycleStats> stats_;
+  std::unique_ptr<CycleRecorder> recorder_;
   std::unique_ptr<haptics::ContactDds> contacts_dds_;
   std::unique_ptr<dds::Node> node_;
   // After contacts_dds_ and node_: destroyed first (its conditions are on their readers).
@@ -211,6 +222,7 @@ class Bridge {
   std::atomic<const char*> reason_{""};
   std::atomic<LatchedReels> latched_{0U};
   std::atomic<std::uint64_t> clears_sent_{0U};
+  std::array<std::atomic<std::uint64_t>, 2> recoveries_{};
   std::uint32_t clear_countdown_{0U};  // real-time thread only
   // The contact-set ages count the VEM's full samples only: a heartbeat repeats the last full
   // sample with its query's stamp plus 1 ns per repeat (docs/vem.md), so its age is the hold (up

@@ -66,6 +66,34 @@ struct SafetyConfig {
   std::uint32_t disarm_cycles{50};        // bound on the disarm phase
   std::uint32_t estop_repeat_cycles{50};  // 20 Hz
   bool redistribute_lost_reel{true};      // a faulted reel's cable goes to the OTD as tau_min
+  // A reel silent while tracking (kHazReelSilent: no status for reel_stale_cycles) is raised and
+  // its cable redistributed at once; the platform stops only if a reel stays silent this many
+  // cycles, or comes back latched or faulted (kHazReelFault). A reel heard again within it,
+  // without a fault, is re-admitted (PlatformReport::reel_silent_recoveries): a few lost status
+  // frames (a bus glitch, a preempted board process) are not a lost reel. 0: stop at detection.
+  std::uint32_t reel_silent_stop_cycles{20};
+};
+
+// A sensor sample's instant on the sensor's own clock: its sequence counter times its period. The
+// host's cycle times cannot stand in for it: they jitter by a fraction of a period (a late wake
+// and the catch-up after it), and a sample repeated across cycles must keep exactly its time, or
+// a derivative over two "different" times of one sample divides a rounding error by ~1e-11 s
+// (the live run's 1e7 rad/s^2 spikes through the IMU's omega_dot, docs/live.md). Only differences
+// of these times are meaningful.
+class SampleClock {
+ public:
+  explicit SampleClock(double period_s = 1e-3) : period_s_(period_s) {}
+  // Each cycle. age: cycles since the newest sample was received (0: this cycle; kNeverSeen: never);
+  // seq: its sequence counter; now_s: the cycle's time. Returns the newest sample's instant.
+  double update(std::uint32_t age, std::uint8_t seq, double now_s);
+  void reset() { have_ = false; }
+
+ private:
+  double period_s_;
+  double t_s_{0.0};
+  std::uint8_t seq_{0};
+  std::uint32_t silent_{0};  // cycles since the last received sample
+  bool have_{false};
 };
 
 struct MachineControllerConfig {
@@ -74,6 +102,7 @@ struct MachineControllerConfig {
   SequencerConfig sequencer{};
   SafetyConfig safety{};
   std::uint32_t sensor_fresh_cycles{3};
+  double imu_period_s{1e-3};   // the IMU's sample period (REFERENCE-MACHINE: 1 kHz): its samples' spacing
   bool require_sensors{true};  // SELF_TEST needs the F/T and IMU nodes
   bool interference{false};    // pair interference flags cables (see docs/control.md)
 };
@@ -87,6 +116,8 @@ struct PlatformReport {
   bool setpoints_sent{false};
   Tensions setpoints_N{Tensions::Zero()};  // what went out this cycle
   std::uint8_t equality_cables{0};
+  std::uint32_t silent_run{0};              // consecutive cycles with a reel silent
+  std::uint64_t reel_silent_recoveries{0};  // silences that ended within the ride-through
 };
 
 struct MachineOutputs {
@@ -141,6 +172,7 @@ class MachineController {
   std::array<PlatformController, 2> pc_;
   std::array<Sequencer, 2> seq_;
   std::array<PlatformInputs, 2> in_{};
+  std::array<SampleClock, 2> imu_clock_;
   std::array<std::uint32_t, 2> wrench_run_{};
   std::array<std::uint32_t, 2> sensor_run_{};
   std::array<double, 2> stop_t_s_{};

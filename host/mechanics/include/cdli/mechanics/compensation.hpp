@@ -50,13 +50,20 @@ struct CmMotion {
 // period. Q is the platform orientation (DKP) at the sample.
 class ImuEstimator {
  public:
-  void reset() noexcept { have_prev_ = false; }
+  void reset() noexcept {
+    have_prev_ = false;
+    dot_valid_ = false;
+  }
+  // A sample with the time of the previous one is that sample again: its omega_dot stands (it is
+  // not differentiated against itself); an earlier time starts again.
   CmMotion update(const PlatformModel& pm, const Mat3& Q, const ImuSample& s) noexcept;
 
  private:
-  Vec3 prev_omega_{Vec3::Zero()};
+  Vec3 prev_gyro_{Vec3::Zero()};      // IMU axes
+  Vec3 omega_dot_imu_{Vec3::Zero()};  // IMU axes
   double prev_t_{0.0};
   bool have_prev_{false};
+  bool dot_valid_{false};
 };
 
 }  // namespace cdli::mech
