@@ -142,6 +142,49 @@ TEST(Dkp, RoundTripFromIkpWithin1e9Metre) {
   EXPECT_LT(worst_r, 1e-9);
 }
 
+// GIVEN the lengths of a pose with one or two of them stale by 5 mm (a reel not heard for a few
+// cycles while the platform moves) WHEN those cables are left out THEN the DKP still finds the
+// pose to 1e-9 from the 6-7 others (IKP round trip), while using them all is millimetres off.
+TEST(Dkp, StaleLengthsLeftOutStillGiveThePoseFromTheOthers) {
+  const Machine m = shipped_machine();
+  std::mt19937_64 rng(21);
+  double worst_masked = 0.0;
+  double worst_unmasked = 1e9;
+  for (int c = 0; c < 200; ++c) {
+    const PlatformModel& pm = m.platform[static_cast<std::size_t>(c % 2)];
+    const Pose truth = random_pose(rng, pm);
+    Kinematics k;
+    ikp(pm, truth, k);
+    Lengths rho = k.rho_m;
+    const int a = c % kCables;
+    const int b = (a + 1 + (c / kCables) % (kCables - 1)) % kCables;  // never a
+    rho(a) += 0.005;
+    DkpOptions opt;
+    opt.ignored_cables = static_cast<std::uint8_t>(1U << a);
+    if (c % 2 == 1) {
+      rho(b) -= 0.005;
+      opt.ignored_cables = static_cast<std::uint8_t>(opt.ignored_cables | (1U << b));
+    }
+    const DkpResult masked = dkp(pm, rho, truth, opt);
+    ASSERT_EQ(masked.status, DkpStatus::Ok) << to_string(masked.status) << " case " << c;
+    worst_masked = std::max(worst_masked, (masked.pose.p - truth.p).norm() + rot_err(masked.pose.Q, truth.Q));
+    const DkpResult all = dkp(pm, rho, truth);
+    worst_unmasked = std::min(worst_unmasked, (all.pose.p - truth.p).norm() + rot_err(all.pose.Q, truth.Q));
+  }
+  EXPECT_LT(worst_masked, 1e-9);
+  EXPECT_GT(worst_unmasked, 1e-4);  // the oracle: the stale lengths do move the 8-cable pose
+}
+
+TEST(Dkp, MoreThanTwoCablesLeftOutIsBadInput) {
+  const Machine m = shipped_machine();
+  const PlatformModel& pm = m.platform[0];
+  Kinematics k;
+  ikp(pm, pm.home, k);
+  DkpOptions opt;
+  opt.ignored_cables = 0x07U;
+  EXPECT_EQ(dkp(pm, k.rho_m, pm.home, opt).status, DkpStatus::BadInput);
+}
+
 TEST(Dkp, LengthNoiseOf01MillimetreGivesSubMillimetrePose) {
   const Machine m = shipped_machine();
   std::mt19937_64 rng(9);

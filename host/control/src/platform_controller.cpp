@@ -151,18 +151,28 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
 
   // 1. Cable lengths -> DKP, warm-started from the last good pose.
   mech::Lengths rho;
+  std::uint8_t stale = 0;
+  int n_stale = 0;
   for (int i = 0; i < kCables; ++i) {
     const ReelInput& r = in.reels[static_cast<std::size_t>(i)];
     const bool use_sp = cfg_.stretch_from_setpoint && std::isfinite(r.setpoint_N) && r.setpoint_N >= 0.0;
     const double t_raw = use_sp ? r.setpoint_N : r.tension_N;
     const double t_N = std::isfinite(t_raw) ? std::max(0.0, t_raw) : 0.0;
     rho(i) = (cfg_.elastic_correction && cable_EA_N_ > 0.0) ? r.length_m * (1.0 + t_N / cable_EA_N_) : r.length_m;
-    if (!r.valid) o.flags |= kFlagReelStale;
+    if (!r.valid) {
+      o.flags |= kFlagReelStale;
+      stale = static_cast<std::uint8_t>(stale | (1U << i));
+      ++n_stale;
+    }
     const bool latched = r.state == protocol::ReelState::kTimeout || r.state == protocol::ReelState::kFault ||
                          r.state == protocol::ReelState::kEStop;
     if (latched || r.faults != 0) o.flags |= kFlagReelFault;
   }
-  const mech::DkpResult d = mech::dkp(pm_, rho, last_good_, cfg_.dkp);
+  // A stale reel's last length is left out while 6 others remain: it would hold the pose back and
+  // jump it forward when the reel is heard again (a velocity spike through the twist estimate).
+  mech::DkpOptions dkp_opt = cfg_.dkp;
+  if (n_stale <= 2) dkp_opt.ignored_cables = static_cast<std::uint8_t>(dkp_opt.ignored_cables | stale);
+  const mech::DkpResult d = mech::dkp(pm_, rho, last_good_, dkp_opt);
   o.dkp_status = d.status;
   o.dkp_residual_max_m = d.residual_max_m;
   o.dkp_iterations = d.iterations;

@@ -55,9 +55,13 @@ namespace {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-double residual(const PlatformModel& pm, const Pose& x, const Lengths& rho_m, Kinematics& k, Lengths& r) {
+double residual(const PlatformModel& pm, const Pose& x, const Lengths& rho_m, std::uint8_t ignored, Kinematics& k,
+                Lengths& r) {
   ikp(pm, x, k);
   r = k.rho_m - rho_m;
+  for (int i = 0; i < kCables; ++i) {
+    if (((ignored >> i) & 1U) != 0U) r(i) = 0.0;
+  }
   return r.squaredNorm();
 }
 
@@ -77,22 +81,28 @@ DkpResult dkp(const PlatformModel& pm, const Lengths& rho_measured_m, const Pose
               const DkpOptions& opt) noexcept {
   DkpResult res;
   res.pose = warm;
+  const std::uint8_t ignored = opt.ignored_cables;
+  int n_ignored = 0;
+  for (int i = 0; i < kCables; ++i) n_ignored += static_cast<int>((ignored >> i) & 1U);
   if (!rho_measured_m.allFinite() || (rho_measured_m.array() <= 0.0).any() || !warm.p.allFinite() ||
-      !warm.Q.allFinite()) {
+      !warm.Q.allFinite() || n_ignored > 2) {
     res.status = DkpStatus::BadInput;
     return res;
   }
   Kinematics k;
   Lengths r;
   Pose x = warm;
-  double cost = residual(pm, x, rho_measured_m, k, r);
+  double cost = residual(pm, x, rho_measured_m, ignored, k, r);
   double mu = 1e-9;  // almost Gauss-Newton: warm starts converge quadratically
   bool converged = false;
   int it = 0;
   while (it < opt.max_iterations) {
     ++it;
     // J = d rho / d[p; theta] = -W^T (W about the F/T origin, which is what p moves).
-    const Eigen::Matrix<double, kCables, 6> J = -k.W.transpose();
+    Eigen::Matrix<double, kCables, 6> J = -k.W.transpose();
+    for (int i = 0; i < kCables; ++i) {
+      if (((ignored >> i) & 1U) != 0U) J.row(i).setZero();
+    }
     Mat6 A = J.transpose() * J;
     const Vec6 g = J.transpose() * r;
     const Vec6 diag = A.diagonal();
@@ -102,7 +112,7 @@ DkpResult dkp(const PlatformModel& pm, const Lengths& rho_measured_m, const Pose
     const Pose y = retract(x, d);
     Kinematics ky;
     Lengths ry;
-    const double cy = residual(pm, y, rho_measured_m, ky, ry);
+    const double cy = residual(pm, y, rho_measured_m, ignored, ky, ry);
     const double step = d.head<3>().norm() + d.tail<3>().norm();
     if (cy <= cost) {
       // No measurable decrease left (noisy lengths leave a nonzero minimum): converged.
@@ -128,7 +138,7 @@ DkpResult dkp(const PlatformModel& pm, const Lengths& rho_measured_m, const Pose
   res.iterations = it;
   res.residual_m = r;
   res.residual_max_m = r.cwiseAbs().maxCoeff();
-  res.residual_rms_m = std::sqrt(r.squaredNorm() / kCables);
+  res.residual_rms_m = std::sqrt(r.squaredNorm() / static_cast<double>(kCables - n_ignored));
   if (!converged) {
     res.status = DkpStatus::NotConverged;
   } else if ((x.p - warm.p).norm() > opt.max_jump_m ||

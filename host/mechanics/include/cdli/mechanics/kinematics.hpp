@@ -46,6 +46,10 @@ struct DkpOptions {
   double residual_tol_m{5e-4};  // max |rho(pose) - rho_measured| to accept
   double max_jump_m{0.05};      // 1 ms at 3 m/s of cable, with margin, gives ~3 mm: 50 mm is a branch change
   double max_jump_rad{0.2};
+  // Cables whose length is left out (bit i: cable i), e.g. a reel whose status is stale: its old
+  // length would pull the pose back and jump it forward when a fresh one arrives. At most 2 (6
+  // lengths fix 6 DOF); more is BadInput.
+  std::uint8_t ignored_cables{0};
 };
 
 struct DkpResult {
