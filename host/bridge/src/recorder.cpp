@@ -85,7 +85,8 @@ std::string CycleRecorder::write_csv(const std::string& path) const {
   if (f == nullptr) return "cannot write the bridge recorder to " + path + ": " + std::strerror(errno);
   const std::vector<std::string> names = column_names();
   bool ok = names.size() == kCols;
-  for (std::size_t c = 0; c < names.size(); ++c) ok = std::fprintf(f, "%s%s", c ? "," : "", names[c].c_str()) > 0 && ok;
+  for (std::size_t c = 0; c < names.size(); ++c)
+    ok = std::fprintf(f, "%s%s", c != 0U ? "," : "", names[c].c_str()) > 0 && ok;
   ok = std::fputc('\n', f) != EOF && ok;
   for (std::size_t i = 0; i < count_ && ok; ++i) {
     const float* r = row(i);
