@@ -82,3 +82,31 @@ TEST(CycleRecorder, AnUnwritablePathIsAClearErrorNotACrash) {
   const std::string err = rec.write_csv("/nonexistent-dir/recorder.csv");
   EXPECT_NE(err.find("cannot write the bridge recorder to /nonexistent-dir/recorder.csv"), std::string::npos) << err;
 }
+
+TEST(CycleRecorder, AfterTheFirstStopItRecordsItsTailThenFreezes) {
+  control::MachineControllerConfig cfg;
+  cfg.require_sensors = false;
+  control::MachineController mc(machine(), {nullptr, nullptr, nullptr, nullptr}, cfg);
+  bridge::CycleRecorder rec(10, 3);
+  const std::array<const control::ReelLink*, 4> links{nullptr, nullptr, nullptr, nullptr};
+  const control::MachineOutputs& out = mc.step(1.0, 1e-3, {nullptr, nullptr});
+  for (int k = 0; k < 5; ++k) rec.record(1.0 + 1e-3 * k, 1e-3, mc, out, links);
+  rec.stop();  // the first stop at cycle 5: cycles 5, 6, 7 are kept, then nothing
+  for (int k = 5; k < 40; ++k) {
+    rec.record(1.0 + 1e-3 * k, 1e-3, mc, out, links);
+    rec.stop();  // repeated every stopped cycle: no effect
+  }
+  EXPECT_TRUE(rec.frozen());
+  ASSERT_EQ(rec.rows(), 8U);
+  const std::string path = ::testing::TempDir() + "cdli-bridge-recorder-freeze.csv";
+  ASSERT_EQ(rec.write_csv(path), "");
+  std::ifstream f(path);
+  std::string line;
+  std::vector<double> t;
+  ASSERT_TRUE(std::getline(f, line));
+  while (std::getline(f, line)) t.push_back(std::stod(split(line)[0]));
+  ASSERT_EQ(t.size(), 8U);
+  EXPECT_NEAR(t.front(), 1.000, 1e-9);
+  EXPECT_NEAR(t.back(), 1.007, 1e-9);
+  (void)std::remove(path.c_str());
+}

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "cdli/control/machine_controller.hpp"
 #include "cdli/live/live_sim.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/sim/machine_plant.hpp"
@@ -362,4 +363,53 @@ TEST(LiveSimCore, TheFlightRecorderKeepsTheLastMillisecondsOldestFirst) {
   const double adc_N = static_cast<double>(reg.sensors(0).adc_counts) * 3000.0 / 4095.0;
   EXPECT_NEAR(last_T0, adc_N, 15.0) << "the held cable's tension, within the ADC's noise and offset";
   EXPECT_NE(sim->write_recorder("/nonexistent-dir/x.csv"), "");
+}
+
+// GIVEN a recorder of 50 ms that keeps 10 ms after a stop WHEN a host is in SAFE_STOP from 80 ms
+// of plant on THEN the file ends with the first 10 stopped rows: what led to the stop, not the
+// quiet end of the run.
+TEST(LiveSimCore, TheFlightRecorderFreezesShortlyAfterTheFirstStop) {
+  live::LiveSimConfig cfg = held_config("recstop");
+  cfg.recorder_ms = 50;
+  cfg.recorder_after_stop_ms = 10;
+  auto sim = make("recstop", &cfg);
+  ASSERT_TRUE(sim);
+  std::int64_t t = 1'000'000'000;
+  for (int k = 0; k < 400; ++k) sim->tick(t += kTick_ns, 0);  // 80 ms of plant
+  live::HostView v;
+  v.host_state = {static_cast<std::uint8_t>(control::HostState::kSafeStop),
+                  static_cast<std::uint8_t>(control::HostState::kActive)};
+  v.fresh = true;
+  sim->set_host_view(v);
+  for (int k = 0; k < 400; ++k) sim->tick(t += kTick_ns, 0);  // 80 ms more
+  const std::string path = "/tmp/cdli-test-recorder-stop-" + std::to_string(getpid()) + ".csv";
+  ASSERT_EQ(sim->write_recorder(path), "");
+  FILE* f = std::fopen(path.c_str(), "r");
+  ASSERT_NE(f, nullptr);
+  char line[8192];
+  ASSERT_NE(std::fgets(line, sizeof(line), f), nullptr);
+  std::vector<double> ts;
+  std::vector<int> host0;
+  while (std::fgets(line, sizeof(line), f) != nullptr) {
+    char* c = nullptr;
+    ts.push_back(std::strtod(line, &c));  // c: ",wall_s,host0,..."
+    c = std::strchr(c + 1, ',');          // ",host0,..."
+    ASSERT_NE(c, nullptr);
+    host0.push_back(std::atoi(c + 1));
+  }
+  std::fclose(f);
+  (void)std::remove(path.c_str());
+  ASSERT_EQ(ts.size(), 50U);
+  // The first stopped row and the 9 after it are the last 10.
+  int first_stop = -1;
+  for (std::size_t i = 0; i < host0.size(); ++i) {
+    if (host0[i] == static_cast<int>(control::HostState::kSafeStop)) {
+      first_stop = static_cast<int>(i);
+      break;
+    }
+  }
+  ASSERT_GE(first_stop, 0);
+  EXPECT_EQ(static_cast<int>(ts.size()) - first_stop, 10);
+  EXPECT_NEAR(ts.back() - ts[static_cast<std::size_t>(first_stop)], 0.009, 1e-6);
+  EXPECT_LT(ts.back(), 0.095);  // not the 160 ms of the run's end
 }

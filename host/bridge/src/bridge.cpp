@@ -286,7 +286,10 @@ void Bridge::rt_loop() {
     }
     // Compute and write (the controller sends the setpoints on the buses itself).
     const control::MachineOutputs& out = ctl_->step(static_cast<double>(wake) * 1e-9, dt_s, fresh);
-    if (recorder_) recorder_->record(static_cast<double>(wake) * 1e-9, dt_s, *ctl_, out, links);
+    if (recorder_) {
+      if (out.state == control::HostState::kSafeStop || out.state == control::HostState::kEStop) recorder_->stop();
+      recorder_->record(static_cast<double>(wake) * 1e-9, dt_s, *ctl_, out, links);
+    }
     // The start-up self-test's latched-reel check: the controller's READY admits latched reels
     // (its arming sequence would clear them); the bridge holds SELF_TEST until none is latched.
     latched_now = latched_reels(links);

@@ -8,12 +8,16 @@
 
 namespace cdli::bridge {
 
-CycleRecorder::CycleRecorder(std::size_t rows)
-    : rows_(rows == 0U ? 1U : rows), data_(rows_ * kCols, 0.0F), stamps_s_(rows_, 0.0) {}
+CycleRecorder::CycleRecorder(std::size_t rows, std::size_t after_stop)
+    : rows_(rows == 0U ? 1U : rows), data_(rows_ * kCols, 0.0F), stamps_s_(rows_, 0.0), after_left_(after_stop) {}
 
 void CycleRecorder::record(double t_s, double dt_s, const control::MachineController& ctl,
                            const control::MachineOutputs& out,
                            const std::array<const control::ReelLink*, 4>& links) noexcept {
+  if (stopping_) {
+    if (after_left_ == 0U) return;
+    --after_left_;
+  }
   float* r = &data_[next_ * kCols];
   std::size_t c = 0;
   const auto put = [&](double v) { r[c++] = static_cast<float>(v); };

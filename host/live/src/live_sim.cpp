@@ -133,9 +133,23 @@ struct LiveSim::Impl {
   std::vector<RecRow> rec;  // sized at create(), never grows
   std::size_t rec_next{0U};
   std::size_t rec_count{0U};
+  int rec_after_stop_ms{-1};  // from the config; counts down once a host stopped
+  bool rec_stopping{false};
 
   void record(std::int64_t now_ns, std::uint16_t dead) {
     if (rec.empty()) return;
+    if (!rec_stopping && rec_after_stop_ms >= 0) {
+      for (const std::uint8_t h : view.host_state) {
+        if (h == static_cast<std::uint8_t>(control::HostState::kSafeStop) ||
+            h == static_cast<std::uint8_t>(control::HostState::kEStop)) {
+          rec_stopping = true;
+        }
+      }
+    }
+    if (rec_stopping) {
+      if (rec_after_stop_ms <= 0) return;  // frozen on the first stop
+      --rec_after_stop_ms;
+    }
     RecRow& r = rec[rec_next];
     r.t_s = t_s;
     r.wall_ns = now_ns;
@@ -506,6 +520,7 @@ std::unique_ptr<LiveSim> LiveSim::create(const LiveSimConfig& cfg, std::string& 
     return nullptr;
   }
   im->rec.resize(static_cast<std::size_t>(cfg.recorder_ms));
+  im->rec_after_stop_ms = cfg.recorder_after_stop_ms;
   im->substeps = static_cast<int>(cfg.tick_us / step_us);
   im->subs_per_ms = static_cast<int>(1000L / step_us);
   sim::PlantOptions po;

@@ -23,10 +23,15 @@ class CycleRecorder {
   static constexpr std::size_t kReelCols = 6;  // setpoint, tension, length, speed, status age, valid
   static constexpr std::size_t kCols = kCycleCols + 2 * (kPlatformCols + 8 * kReelCols);
 
-  explicit CycleRecorder(std::size_t rows);
+  // after_stop: rows still recorded once stop() was called; then the ring is frozen, so that the
+  // file holds what led to the first stop rather than the quiet end of a run.
+  explicit CycleRecorder(std::size_t rows, std::size_t after_stop = 2000U);
   // Real-time thread: one row. links: left 0, left 1, right 0, right 1.
   void record(double t_s, double dt_s, const control::MachineController& ctl, const control::MachineOutputs& out,
               const std::array<const control::ReelLink*, 4>& links) noexcept;
+  // The first stop (SAFE_STOP or ESTOP): from here on only `after_stop` more rows. Idempotent.
+  void stop() noexcept { stopping_ = true; }
+  [[nodiscard]] bool frozen() const { return stopping_ && after_left_ == 0U; }
   [[nodiscard]] std::size_t rows() const { return count_; }
   [[nodiscard]] std::size_t capacity() const { return rows_; }
   // Row i, oldest first (i < rows()).
@@ -41,6 +46,8 @@ class CycleRecorder {
   std::vector<double> stamps_s_;  // each row's t_s (CLOCK_MONOTONIC, s)
   std::size_t next_{0};
   std::size_t count_{0};
+  std::size_t after_left_;
+  bool stopping_{false};
 };
 
 }  // namespace cdli::bridge

@@ -58,6 +58,9 @@ struct LiveSimConfig {
   // The flight recorder: the last recorder_ms milliseconds of plant (one row per simulated ms,
   // preallocated), written by write_recorder() at exit. 0: off.
   int recorder_ms{0};
+  // It stops this many ms after the first row with a host in SAFE_STOP or ESTOP, so that the file
+  // holds what led to the first stop, not the quiet end of the run. < 0: it never stops.
+  int recorder_after_stop_ms{2000};
   std::uint64_t seed{1U};
   bool sensor_noise{true};
 };
