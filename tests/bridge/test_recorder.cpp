@@ -10,22 +10,14 @@
 #include <string>
 #include <vector>
 
+#include "../control/common.hpp"
 #include "alloc_counter.hpp"
 #include "cdli/bridge/recorder.hpp"
-#include "cdli/mechanics/geometry.hpp"
 
 using namespace cdli;
 
 namespace {
-const mech::Machine& machine() {
-  static const mech::Machine m = [] {
-    mech::Machine out;
-    const std::string err = mech::load_machine_file(mech::default_config_path(), out);
-    if (!err.empty()) ADD_FAILURE() << err;
-    return out;
-  }();
-  return m;
-}
+using cdli::control::testing::machine;
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> v;
   std::stringstream ss(line);
