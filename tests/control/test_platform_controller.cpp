@@ -362,3 +362,42 @@ TEST(PlatformController, TenThousandCyclesAllocateNothing) {
   EXPECT_EQ(g_allocs.load(), 0);
   EXPECT_EQ(pc.counters().cycles, static_cast<std::uint64_t>(n));
 }
+
+// GIVEN a platform moving at 0.5 m/s WHEN every reel's status goes stale for 10 cycles (their
+// lengths frozen, the platform moving on: a stall of all the board processes) and then fresh
+// lengths arrive THEN no cycle reports the 5 mm of the gap as one period's motion (5 m/s): the
+// blind cycles and the warm-up after them give no twist, and once warm it is the motion's again.
+TEST(PlatformController, AllReelsStaleThenFresh_GivesNoVelocitySpikeAcrossTheGap) {
+  const mech::PlatformModel& pm = machine().platform[0];
+  PlatformControllerConfig cfg;
+  cfg.imu_acceleration = false;
+  PlatformController pc(machine(), 0, cfg);
+  const mech::Vec3 v(0.5, 0.0, 0.0);
+  double t = 0.0;
+  PlatformInputs frozen;
+  double worst = 0.0;
+  bool warm_again = false;
+  for (int k = 0; k < 40; ++k) {
+    t += 1e-3;
+    mech::Pose pose = pm.home;
+    pose.p += v * t;
+    PlatformInputs in = inputs_at(pm, pose, t, 1e-3);
+    in.imu_valid = false;
+    if (k == 10) frozen = in;
+    if (k >= 10 && k < 20) {
+      // The statuses of cycle 10, aging.
+      in.reels = frozen.reels;
+      for (ReelInput& r : in.reels) r.valid = false;
+    }
+    const PlatformOutputs& o = pc.step(in);
+    const double speed = o.twist_G.head<3>().norm();
+    if (k >= 10) worst = std::max(worst, speed);
+    if (k >= 25) {
+      EXPECT_EQ(o.flags & kFlagMotionWarmup, 0U) << "cycle " << k;
+      EXPECT_NEAR(speed, 0.5, 1e-6) << "cycle " << k;
+      warm_again = true;
+    }
+  }
+  EXPECT_TRUE(warm_again);
+  EXPECT_LT(worst, 0.5 + 1e-6);  // never the gap's 5 mm in 1 ms
+}

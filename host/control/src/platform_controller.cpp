@@ -172,6 +172,10 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   // jump it forward when the reel is heard again (a velocity spike through the twist estimate).
   mech::DkpOptions dkp_opt = cfg_.dkp;
   if (n_stale <= 2) dkp_opt.ignored_cables = static_cast<std::uint8_t>(dkp_opt.ignored_cables | stale);
+  // More stale than that: the pose is the old lengths', not a measurement. No velocity from it,
+  // and none across the gap when the reels are heard again (the motion of the whole silence in one
+  // period would be a velocity spike: the live run's kick after a 12 ms stall of every reel).
+  const bool blind = n_stale > 2;
   const mech::DkpResult d = mech::dkp(pm_, rho, last_good_, dkp_opt);
   o.dkp_status = d.status;
   o.dkp_residual_max_m = d.residual_max_m;
@@ -195,7 +199,8 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   Vec6 twist = Vec6::Zero();
   Vec6 accel = Vec6::Zero();
   mech::Motion mo{};
-  if (pose_ok) mo = motion_.update(last_good_, in.now_s);
+  if (blind) motion_.reset();
+  if (pose_ok && !blind) mo = motion_.update(last_good_, in.now_s);
   if (mo.valid) {
     twist << mo.v_m_s, mo.omega_rad_s;
     accel << mo.a_m_s2, mo.alpha_rad_s2;
