@@ -235,6 +235,10 @@ class BusListener {
           const std::int64_t now = rt::mono_ns();
           last_ns_[i] = now;
           if (first_in_state_[i][st.state & 7U] < 0) first_in_state_[i][st.state & 7U] = now;
+          if (st.state == static_cast<std::uint8_t>(protocol::ReelState::kActive) && since_reset_[i] > 0U) {
+            active_after_first_[i] = true;
+          }
+          ++since_reset_[i];
         }
       }
     }
@@ -247,7 +251,13 @@ class BusListener {
   }
   void reset_states() {
     for (auto& a : first_in_state_) a.fill(-1);
+    since_reset_.fill(0U);
+    active_after_first_.fill(false);
   }
+  // An ACTIVE status after the first one since reset_states(). The first may have been computed
+  // before a SIGSTOP that caught the process between its control task and its send, and leaves
+  // only on SIGCONT; a reel that resumed tracking sends ACTIVE again after it.
+  [[nodiscard]] bool active_after_first(int i) const { return active_after_first_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] const protocol::RxStats& rx() const { return rx_; }
 
  private:
@@ -259,6 +269,8 @@ class BusListener {
   std::array<protocol::ReelStatus, 4> last_{};
   std::array<bool, 4> seen_{};
   std::array<std::int64_t, 4> last_ns_{};
+  std::array<std::uint32_t, 4> since_reset_{};
+  std::array<bool, 4> active_after_first_{};
   std::array<std::array<std::int64_t, 8>, 4> first_in_state_{{{-1, -1, -1, -1, -1, -1, -1, -1},
                                                               {-1, -1, -1, -1, -1, -1, -1, -1},
                                                               {-1, -1, -1, -1, -1, -1, -1, -1},

@@ -272,7 +272,9 @@ TEST(LiveFaults, StalledReelSigstopIsReportedSilentOnItsPlatformAndSigcontDoesNo
       b0.pump();
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
-    EXPECT_LT(b0.first_in(2, protocol::ReelState::kActive), 0) << "the stalled reel resumed tracking after SIGCONT";
+    // The first status after SIGCONT may be ACTIVE: computed before the stop caught the process
+    // between its control task and its send (seen in CI). Any later one is a resumed reel.
+    EXPECT_FALSE(b0.active_after_first(2)) << "the stalled reel resumed tracking after SIGCONT";
     const bool reset = l.log("launch.out").find("cdli-reel-0-2 restarted") != std::string::npos;
     std::printf("[ live ] after SIGCONT: reel 0/2 %s\n",
                 reset ? "reset by its IWDG and restarted" : (b0.seen(2) ? "reports a safe state" : "silent"));
