@@ -5,6 +5,12 @@
 
 #include <cmath>
 
+#include <Eigen/QR>
+#include <algorithm>
+#include <numbers>
+#include <vector>
+
+#include "cdli/haptics/foot_cycle.hpp"
 #include "cdli/haptics/hdr.hpp"
 #include "common.hpp"
 
@@ -220,4 +226,193 @@ TEST(Proxy, StaticProxyFollowsThePlatformBetweenSets) {
       d.update(c2, Vec3(0, 0, 0.098), Mat3::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero())[0]
           .depth_m,
       0.0, 1e-12);
+}
+
+// The rest correction (the admittance's pose target) against an oracle that does not use its
+// dual iteration: every subset of the points held at zero, each an equality-constrained QP on
+// the 6 displacements (KKT system), the best that no point penetrates and no contact pulls.
+namespace {
+
+struct Sole6 {
+  Contacts c;
+  Penetrations pen{};
+};
+
+// Six sole points, x in {-0.13, 0, 0.13}, y = +-0.05; normals and signed depths per x column.
+Sole6 sole6(const std::array<Vec3, 3>& n_by_x, const std::array<double, 3>& signed_by_x) {
+  Sole6 s;
+  const double xs[3] = {-0.13, 0.0, 0.13};
+  for (int ix = 0; ix < 3; ++ix) {
+    for (int iy = 0; iy < 2; ++iy) {
+      const auto k = static_cast<std::size_t>(s.c.count++);
+      s.c.points[k].q_PF = Vec3(xs[ix], iy == 0 ? 0.05 : -0.05, 0.0);
+      s.c.points[k].n_PF = n_by_x[static_cast<std::size_t>(ix)].normalized();
+      s.c.points[k].t_PF = basis_from_normal(s.c.points[k].n_PF, Vec3::UnitX()).col(0);
+      s.pen[k].signed_m = signed_by_x[static_cast<std::size_t>(ix)];
+      s.pen[k].depth_m = std::max(0.0, s.pen[k].signed_m);
+    }
+  }
+  return s;
+}
+
+Vec6 row_of(const ContactPoint& p) {
+  Vec6 r;
+  r << p.n_PF, p.q_PF.cross(p.n_PF);
+  return r;
+}
+
+// The load term of contact_rest_correction_PF, restated: the normal force along the mean normal
+// and the moment less its free part.
+Vec6 rest_load(const Contacts& c, const Wrench& h_a) {
+  Vec3 n = Vec3::Zero();
+  for (int i = 0; i < c.count; ++i) n += c.points[static_cast<std::size_t>(i)].n_PF;
+  n.normalize();
+  Vec6 w;
+  w << n * n.dot(h_a.head<3>()), h_a.tail<3>() - n * n.dot(h_a.tail<3>());
+  return w;
+}
+
+// A sole's admittance directions (G_PF, Q_c = I): z and the three rotations; the controller
+// applies a correction in these only.
+const Mat6 kSolePi = Vec6((Vec6() << 0, 0, 1, 1, 1, 1).finished()).asDiagonal();
+
+Vec6 rest_oracle(const Sole6& s, const Wrench& h_a, const Vec6& k) {
+  const Vec6 w = rest_load(s.c, h_a);
+  const Mat6 B = Mat6::Identity();
+  const int n = s.c.count;
+  double best = 1e300;
+  Vec6 best_d = Vec6::Constant(std::nan(""));
+  for (int mask = 0; mask < (1 << n); ++mask) {
+    std::vector<int> act;
+    for (int i = 0; i < n; ++i) {
+      if ((mask >> i) & 1) act.push_back(i);
+    }
+    const int m = static_cast<int>(act.size());
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(6 + m, 6 + m);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(6 + m);
+    kkt.topLeftCorner(6, 6) = k.asDiagonal();
+    rhs.head(6) = w;
+    for (int j = 0; j < m; ++j) {
+      const auto p = static_cast<std::size_t>(act[static_cast<std::size_t>(j)]);
+      const Vec6 r = B.transpose() * row_of(s.c.points[p]);
+      kkt.block(0, 6 + j, 6, 1) = -r;
+      kkt.block(6 + j, 0, 1, 6) = r.transpose();
+      rhs(6 + j) = s.pen[p].signed_m;
+    }
+    const Eigen::VectorXd x = kkt.completeOrthogonalDecomposition().solve(rhs);
+    if ((kkt * x - rhs).norm() > 1e-9) continue;  // inconsistent equalities
+    const Vec6 d = B * x.head(6);
+    bool ok = true;
+    for (int j = 0; j < m; ++j) ok = ok && x(6 + j) >= -1e-9;  // no contact pulls
+    for (int i = 0; i < n; ++i) {
+      ok = ok && row_of(s.c.points[static_cast<std::size_t>(i)]).dot(d) >=
+                     s.pen[static_cast<std::size_t>(i)].signed_m - 1e-12;
+    }
+    if (!ok) continue;
+    const double f = 0.5 * d.dot(k.asDiagonal() * d) - w.dot(d);
+    if (f < best - 1e-15) {
+      best = f;
+      best_d = d;
+    }
+  }
+  return best_d;
+}
+
+double worst_penetration_after(const Sole6& s, const Vec6& d) {
+  double worst = -1e300;
+  for (int i = 0; i < s.c.count; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    worst = std::max(worst, s.pen[k].signed_m - row_of(s.c.points[k]).dot(d));
+  }
+  return worst;
+}
+
+const Vec6 kServo = (Vec6() << 1.2e4, 1.2e4, 1.2e4, 400.0, 400.0, 400.0).finished();
+
+Wrench push_at(double fz_N, double cop_x_m) {
+  Wrench h = Wrench::Zero();
+  h(2) = -fz_N;
+  h.tail<3>() = Vec3(cop_x_m, 0.0, 0.0).cross(Vec3(0.0, 0.0, -fz_N));
+  return h;
+}
+
+}  // namespace
+
+TEST(RestCorrection, GivenAFlatSolePenetratingThenItIsLiftedOutExactlyAsTheLeastSquaresDoes) {
+  const Sole6 s = sole6({Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ()}, {0.001, 0.001, 0.001});
+  const Vec6 d = contact_rest_correction_PF(s.c, s.pen, push_at(600.0, 0.0), kServo, 24);
+  const Vec6 ls = penetration_correction_PF(s.c, s.pen);
+  EXPECT_NEAR(d(2), 0.001, 1e-7);
+  EXPECT_LT((d - ls).norm(), 1e-6);
+  EXPECT_LT((d - rest_oracle(s, push_at(600.0, 0.0), kServo)).norm(), 1e-6);
+}
+
+TEST(RestCorrection, GivenASoleAcrossASlopesFootThenItRestsOnBothFacesWhereTheLeastSquaresStaysIn) {
+  // A valley: heel and middle over the floor, the toe over a 4 deg slope rising ahead. The toe
+  // is 2 mm in, the middle 1.5 mm above the floor: a flat sole cannot close both.
+  const double a = 4.0 * std::numbers::pi / 180.0;
+  const Vec3 slope(-std::sin(a), 0.0, std::cos(a));
+  const Sole6 s = sole6({Vec3::UnitZ(), Vec3::UnitZ(), slope}, {0.0, -0.0015, 0.002});
+  for (const double cop : {-0.1, 0.0, 0.1}) {
+    const Wrench h = push_at(600.0, cop);
+    const Vec6 d = contact_rest_correction_PF(s.c, s.pen, h, kServo, 24);
+    const Vec6 oracle = rest_oracle(s, h, kServo);
+    ASSERT_TRUE(oracle.allFinite());
+    EXPECT_LT((d - oracle).norm(), 1e-6) << "CoP x " << cop;
+    EXPECT_LT(worst_penetration_after(s, d), 1e-6) << "CoP x " << cop;
+  }
+  // The least squares pulls the middle down as it pushes the toe out, and leaves the toe in.
+  // (As the controller applies it: in the admittance directions.)
+  EXPECT_GT(worst_penetration_after(s, kSolePi * penetration_correction_PF(s.c, s.pen)), 3e-4);
+}
+
+TEST(RestCorrection, GivenASoleOnASlopesTopEdgeThenItTipsOntoTheSideOfItsCentreOfPressure) {
+  // A ridge: the slope falls behind, the plateau runs ahead; the sole touches the edge only,
+  // 4.5 mm above the slope at the heel and above the plateau at the toe.
+  const double a = 4.0 * std::numbers::pi / 180.0;
+  const Vec3 slope(-std::sin(a), 0.0, std::cos(a));
+  const Sole6 s = sole6({slope, Vec3::UnitZ(), Vec3::UnitZ()}, {-0.0045, 0.0, -0.0045});
+  auto closed = [&](const Vec6& d, int ix) {
+    const auto k = static_cast<std::size_t>(2 * ix);
+    return std::abs(s.pen[k].signed_m - row_of(s.c.points[k]).dot(d)) < 1e-6;
+  };
+  const Vec6 toe = contact_rest_correction_PF(s.c, s.pen, push_at(600.0, 0.08), kServo, 24);
+  EXPECT_TRUE(closed(toe, 2));
+  EXPECT_FALSE(closed(toe, 0));
+  EXPECT_LT((toe - rest_oracle(s, push_at(600.0, 0.08), kServo)).norm(), 1e-6);
+  const Vec6 heel = contact_rest_correction_PF(s.c, s.pen, push_at(600.0, -0.08), kServo, 24);
+  EXPECT_TRUE(closed(heel, 0));
+  EXPECT_FALSE(closed(heel, 2));
+  EXPECT_LT((heel - rest_oracle(s, push_at(600.0, -0.08), kServo)).norm(), 1e-6);
+  // Neither tips through a face.
+  EXPECT_LT(worst_penetration_after(s, toe), 1e-6);
+  EXPECT_LT(worst_penetration_after(s, heel), 1e-6);
+}
+
+TEST(RestCorrection, TheFreeMomentAndTheShearDoNotMoveTheRestPose) {
+  const Sole6 s = sole6({Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ()}, {0.0, 0.0, 0.0});
+  Wrench h = push_at(600.0, 0.0);
+  h(0) = 180.0;  // 0.3 of the load as shear
+  h(5) = 10.0;   // the free moment
+  const Vec6 d = contact_rest_correction_PF(s.c, s.pen, h, kServo, 24);
+  EXPECT_LT(d.norm(), 1e-9);
+}
+
+TEST(Hdr, GivenASoleTouchingOnTwoOfSixPointsThenAllTheFrictionTheFopAskedForIsRendered) {
+  // A sole landing on a slope's top edge: 2 points touch, 4 are margin points 5 mm out. The FOP
+  // spreads the foot's tangential action over all six.
+  Sole6 s = sole6({Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ()}, {-0.005, 0.0, -0.005});
+  FopResult fop;
+  fop.count = s.c.count;
+  for (int i = 0; i < s.c.count; ++i) fop.gamma_a_PF[static_cast<std::size_t>(i)] = Vec3(0.0, 10.0, -100.0);
+  HdrConfig cfg;
+  const HdrResult r = render(s.c, rigid_floor(), fop, s.pen, cfg);
+  EXPECT_NEAR(r.h_r_PF(1), -60.0, 1e-9);
+  // Without carrying the margin points' shares, a third of it: the sole slid sideways.
+  cfg.carry_margin_friction = false;
+  EXPECT_NEAR(render(s.c, rigid_floor(), fop, s.pen, cfg).h_r_PF(1), -20.0, 1e-9);
+  // No point touching: no friction at all.
+  for (auto& p : s.pen) p.signed_m = std::min(p.signed_m, -0.005);
+  cfg.carry_margin_friction = true;
+  EXPECT_NEAR(render(s.c, rigid_floor(), fop, s.pen, cfg).h_r_PF(1), 0.0, 1e-12);
 }

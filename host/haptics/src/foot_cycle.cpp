@@ -26,6 +26,98 @@ Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen) {
   return JtJ.ldlt().solve(Jtb);
 }
 
+Vec6 contact_rest_correction_PF(const Contacts& c, const Penetrations& pen, const Wrench& h_a_PF, const Vec6& k_diag,
+                                int max_iterations) {
+  Vec3 n_sum = Vec3::Zero();
+  for (int i = 0; i < c.count; ++i) n_sum += c.points[static_cast<std::size_t>(i)].n_PF;
+  if (c.count == 0 || n_sum.norm() < 1e-9) return Vec6::Zero();
+  // The load that presses the sole onto its contacts: the normal force and the tilting moment.
+  // The tangential force and the free moment are the friction's (the stick proxy's) to hold; in
+  // w they would slide or twist the rest pose, which the ground's shape does not stop.
+  const Vec3 n = n_sum.normalized();
+  Vec6 w;
+  w.head<3>() = n * n.dot(h_a_PF.head<3>());
+  w.tail<3>() = h_a_PF.tail<3>() - n * n.dot(h_a_PF.tail<3>());
+  // The spring's compliance in all six directions. (Kept to the admittance directions, so that
+  // the rest pose needs no slide along a kink's inclined normal, the SIL walk's mean time to the
+  // first stop over seeds 1-6 was 19.4 s against 21.0 s.)
+  const Mat6 k_inv = k_diag.cwiseMax(1e-9).cwiseInverse().asDiagonal();
+  // The dual: min 1/2 l^T H l + c^T l over l >= 0 (a force per contact), H = A M A^T,
+  // c = A M w - b; then delta = M (w + A^T l). Lawson-Hanson's active set, exact for these <= 8
+  // contacts, bounded by max_iterations; a ridge of 1e-12 tr(H) makes redundant contacts (a
+  // sole's two corners of one edge) share their force instead of making H singular.
+  using Mat8 = Eigen::Matrix<double, kMaxContacts, kMaxContacts>;
+  using Vec8 = Eigen::Matrix<double, kMaxContacts, 1>;
+  const int n_c = c.count;
+  Eigen::Matrix<double, kMaxContacts, 6> A = Eigen::Matrix<double, kMaxContacts, 6>::Zero();
+  Vec8 b = Vec8::Zero();
+  for (int i = 0; i < n_c; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    A.row(i).head<3>() = c.points[k].n_PF.transpose();
+    A.row(i).tail<3>() = c.points[k].q_PF.cross(c.points[k].n_PF).transpose();
+    b(i) = pen[k].signed_m;
+  }
+  Mat8 H = A * k_inv * A.transpose();
+  H += (1e-12 * (H.trace() + 1e-30)) * Mat8::Identity();
+  const Vec8 cvec = A * (k_inv * w) - b;
+  Vec8 lambda = Vec8::Zero();
+  std::array<bool, kMaxContacts> free_set{};
+  const double tol = 1e-12 * (H.diagonal().cwiseAbs().maxCoeff() + 1e-30) * 1e3 + 1e-15;
+  auto solve_free = [&]() {
+    Mat8 Hf = Mat8::Identity();
+    Vec8 rf = Vec8::Zero();
+    for (int i = 0; i < n_c; ++i) {
+      if (!free_set[static_cast<std::size_t>(i)]) continue;
+      rf(i) = -cvec(i);
+      for (int j = 0; j < n_c; ++j) {
+        if (free_set[static_cast<std::size_t>(j)]) Hf(i, j) = H(i, j);
+      }
+    }
+    return Vec8(Hf.ldlt().solve(rf));
+  };
+  for (int it = 0; it < max_iterations; ++it) {
+    const Vec8 g = H * lambda + cvec;
+    int j_add = -1;
+    double g_min = -tol;
+    for (int i = 0; i < n_c; ++i) {
+      if (!free_set[static_cast<std::size_t>(i)] && g(i) < g_min) {
+        g_min = g(i);
+        j_add = i;
+      }
+    }
+    if (j_add < 0) break;  // KKT: every bound contact's gradient is >= 0
+    free_set[static_cast<std::size_t>(j_add)] = true;
+    for (int inner = 0; inner <= n_c; ++inner) {
+      const Vec8 z = solve_free();
+      double alpha = 1.0;
+      int j_drop = -1;
+      for (int i = 0; i < n_c; ++i) {
+        if (free_set[static_cast<std::size_t>(i)] && z(i) <= 0.0) {
+          const double den = lambda(i) - z(i);
+          const double a_i = den > 0.0 ? lambda(i) / den : 0.0;
+          if (a_i < alpha) {
+            alpha = a_i;
+            j_drop = i;
+          }
+        }
+      }
+      if (j_drop < 0) {
+        lambda = z;
+        break;
+      }
+      lambda += alpha * (z - lambda);
+      for (int i = 0; i < n_c; ++i) {
+        if (free_set[static_cast<std::size_t>(i)] && (i == j_drop || lambda(i) <= 0.0)) {
+          free_set[static_cast<std::size_t>(i)] = false;
+          lambda(i) = 0.0;
+        }
+      }
+    }
+  }
+  Vec6 delta = k_inv * (w + A.transpose() * lambda);
+  return delta;
+}
+
 FootHaptics::FootHaptics(std::uint8_t foot, const FootCycleConfig& cfg)
     : foot_(foot),
       cfg_(cfg),
@@ -78,7 +170,9 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   o.hdr = render(contacts_, set_.material, o.fop, pen, cfg_.hdr);
 
   const Mat6 Qo = block_rotation(st.Q);
-  const Vec6 corr_PF = penetration_correction_PF(contacts_, pen);
+  const Vec6 corr_PF = cfg_.rest_correction ? contact_rest_correction_PF(contacts_, pen, st.h_a_PF, cfg_.gains.kp_pos,
+                                                                         cfg_.rest_max_iterations)
+                                            : penetration_correction_PF(contacts_, pen);
   o.pose_err_G = Qo * corr_PF;
   Mat6 Pi_G = o.selection.Pi_G;
   if (o.vem.hold_admittance) {

@@ -16,6 +16,9 @@ HdrResult render(const Contacts& c, const Material& m, const FopResult& fop, con
   int n_pen = 0;
   for (int i = 0; i < c.count; ++i) n_pen += pen[static_cast<std::size_t>(i)].depth_m > 0.0 ? 1 : 0;
   const double share = n_pen > 0 ? 1.0 / static_cast<double>(n_pen) : 1.0;
+  int n_touch = 0;
+  for (int i = 0; i < c.count; ++i) n_touch += pen[static_cast<std::size_t>(i)].signed_m >= -cfg.friction_gap_m ? 1 : 0;
+  const bool any_touch = cfg.carry_margin_friction && n_touch > 0;
   for (int i = 0; i < c.count; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const ContactPoint& p = c.points[k];
@@ -42,7 +45,7 @@ HdrResult render(const Contacts& c, const Material& m, const FopResult& fop, con
     const Vec3 ta = Ga - n * n.dot(Ga);  // (I - n n^T) G_a
     Vec3 gf = Vec3::Zero();
     const double tnorm = ta.norm();
-    if (b.signed_m < -cfg.friction_gap_m) {
+    if (b.signed_m < -cfg.friction_gap_m && !any_touch) {
       // Not touching yet (a margin point): no friction.
     } else if (tnorm >= m.mu_c * push && tnorm > 0.0) {
       // Kinetic: mu_c |push| against the foot's tangential action (the direction it slides).

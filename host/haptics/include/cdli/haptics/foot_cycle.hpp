@@ -39,6 +39,12 @@ struct FootCycleConfig {
   VemWatchdogConfig watchdog{};
   ProxyKind proxy{ProxyKind::kDynamic};
   bool passivity_on{true};
+  // The admittance's pose correction: where the sole comes to rest under the foot's load
+  // (contact_rest_correction_PF, its spring the admittance's kp_pos); false: the least squares
+  // of every point's signed depth (penetration_correction_PF), which at a slope's foot or top
+  // flips its target by ~0.09 rad between one contact set and the next (docs/haptics.md).
+  bool rest_correction{true};
+  int rest_max_iterations{24};
 };
 
 struct PlatformState {
@@ -66,6 +72,18 @@ struct FootCycleOutput {
 // The small displacement [dp; dtheta] (G_PF) that brings every contact to zero penetration in
 // the least-squares, least-norm sense: row i of J is [n_i^T, (q_i x n_i)^T], J delta = b.
 Vec6 penetration_correction_PF(const Contacts& c, const Penetrations& pen);
+
+// Where a rigid sole comes to rest under the foot's load: the displacement [dp; dtheta] (G_PF)
+// that maximizes the load's work w^T delta less a servo spring 1/2 delta^T K delta, with no
+// contact penetrating afterwards (row_i delta >= signed_i). w is the foot's normal force along the
+// contacts' mean normal and its tilting moment (its tangential force and free moment are held
+// by friction, not by the ground's shape). Unlike the least squares above it never pulls a point
+// whose gap the sole cannot close, so a sole across a kink (a slope's foot or top) rests on the
+// two faces its load presses it onto instead of a compromise that changes with every contact set.
+// The dual (a force >= 0 per contact) is solved exactly by an active-set method of at most
+// `max_iterations` steps: bounded time, no allocation. k_diag: N/m and N m/rad, > 0.
+Vec6 contact_rest_correction_PF(const Contacts& c, const Penetrations& pen, const Wrench& h_a_PF, const Vec6& k_diag,
+                                int max_iterations);
 
 class FootHaptics {
  public:

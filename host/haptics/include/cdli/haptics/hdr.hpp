@@ -25,9 +25,15 @@ using Penetrations = std::array<Penetration, kMaxContacts>;
 
 struct HdrConfig {
   double restitution_blend_m_s{0.02};
-  // Friction acts on points at most this far outside the surface: the admittance holds the sole
-  // at the surface within its tracking error, and a margin point further out is not touching.
+  // A point at most this far outside the surface touches: the admittance holds the sole at the
+  // surface within its tracking error, and a margin point further out is not touching. No
+  // friction while no point of the set touches.
   double friction_gap_m{0.002};
+  // While any point touches, the friction is rendered at every point of the set: the FOP spreads
+  // the foot's tangential action over all of them, margin points included, and dropping the
+  // margin points' shares rendered a fraction of the friction (2 of 6 for a sole landing on a
+  // slope's top edge), so that the loaded sole slid sideways at up to 1 m/s.
+  bool carry_margin_friction{true};
 };
 
 struct HdrResult {
