@@ -549,3 +549,27 @@ objects:
   for (int i = 0; i < m.count; ++i)
     EXPECT_NEAR(std::abs(m.points[static_cast<std::size_t>(i)].q_PF.x()), 0.13, 1e-9) << i;
 }
+
+// ODE's box-box test reports an edge-edge contact as one point: a sole tilted between the two
+// faces of the slope's top edge and rolled by 3 mrad touches the edge across its width, but ODE
+// names one corner (both boxes the same one). The host then renders a point contact with every
+// rotation free, and the SIL walk's plate spun on it. The VEM probes the sole against such a box.
+TEST(Vem, GivenASoleTiltedAcrossTheSlopesTopEdgeAndRolledThenItsSetSpansTheSoleNotOneCorner) {
+  const double slope = std::atan(0.28 / 4.0);
+  for (const double roll : {0.003, 0.01, 0.02}) {
+    for (const double share : {0.25, 0.5, 0.75}) {
+      const ContactSet s = set_at(shipped("demo.yaml"),
+                                  pose(Vec3(10.0 - 0.011, 0.15, 0.28 - 0.0005), rpy_rad(roll, -share * slope, 0.0)));
+      bool left = false, right = false;
+      for (int i = 0; i < s.count; ++i) {
+        const auto& p = s.points[static_cast<std::size_t>(i)];
+        if (std::abs(p.q_PF.x() - 0.011) > 0.07) continue;  // near the edge
+        left = left || p.q_PF.y() > 0.04;
+        right = right || p.q_PF.y() < -0.04;
+        EXPECT_GT(p.n_PF.z(), 0.99) << "roll " << roll << " share " << share;  // a face's normal, not a wall's
+      }
+      EXPECT_GE(s.count, 3) << "roll " << roll << " share " << share;
+      EXPECT_TRUE(left && right) << "roll " << roll << " share " << share;
+    }
+  }
+}

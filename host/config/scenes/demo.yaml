@@ -8,9 +8,9 @@ materials:
 objects:
   - {name: floor, kind: floor, material: concrete, height_m: 0.0}
   - {name: slope-up, kind: slope, material: concrete, start_m: [6.0, 0.0, 0.0], length_m: 4.0, rise_m: 0.28,
-     width_m: 1.6, thickness_m: 0.3}
-  - {name: plateau, kind: box, material: concrete, centre_m: [11.5, 0.0, 0.14], size_m: [3.0, 1.6, 0.28]}
+     width_m: 3.0, thickness_m: 0.3}
+  - {name: plateau, kind: box, material: concrete, centre_m: [11.5, 0.0, 0.14], size_m: [3.0, 3.0, 0.28]}
   - {name: slope-down, kind: slope, material: concrete, start_m: [13.0, 0.0, 0.28], length_m: 4.0, rise_m: -0.28,
-     width_m: 1.6, thickness_m: 0.3}
+     width_m: 3.0, thickness_m: 0.3}
   - {name: stairs, kind: stairs, material: wood, start_m: [22.0, 0.0, 0.0], steps: 3, rise_m: 0.15, run_m: 0.60,
-     width_m: 1.6, landing_m: 60.0}
+     width_m: 3.0, landing_m: 60.0}

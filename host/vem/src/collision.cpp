@@ -210,6 +210,58 @@ void World::collide(const FootBox& foot, const Eigen::Isometry3d& world_from_PF,
       rc.depth_m = cg.depth > 0.0 ? cg.depth : 0.0;
       rc.object_id = g.object_id;
     }
+    if (n < 3 && dGeomGetClass(g.g) == dBoxClass) probe_sole_on_box(g, R, c, half, out);
+  }
+}
+
+// ODE's box-box test gives one point for an edge-edge contact: a sole tilted between the two
+// faces of a slope's top edge, rolled by a few mrad, touches the edge on a line across the sole
+// but is reported at one corner (both boxes name the same corner). The host then sees a point
+// contact, leaves every rotation free, and the plate spins on it. So where ODE gives fewer than 3
+// points, a 5 x 3 grid on the foot's bottom face is probed against the face of the box that faces
+// the sole: every grid point over that face and below it is a contact, with the face's normal.
+void World::probe_sole_on_box(const Geom& g, const Mat3& R, const Vec3& c, const Vec3& half, RawContacts& out) const {
+  dVector3 len;
+  dGeomBoxGetLengths(g.g, len);
+  const dReal* pos = dGeomGetPosition(g.g);
+  const dReal* rot = dGeomGetRotation(g.g);
+  Mat3 Rb;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) Rb(i, j) = rot[4 * i + j];
+  }
+  const Vec3 cb(pos[0], pos[1], pos[2]);
+  const Vec3 hb(0.5 * len[0], 0.5 * len[1], 0.5 * len[2]);
+  // The box face whose outward normal is most against the sole's (the foot's -z).
+  const Vec3 sole_out_G = -R.col(2);
+  Eigen::Index k = 0;
+  const Vec3 align = Rb.transpose() * sole_out_G;
+  (void)align.cwiseAbs().maxCoeff(&k);
+  const double sgn = align[k] < 0.0 ? 1.0 : -1.0;  // the face's outward normal is sgn * Rb.col(k)
+  const Vec3 n_face_G = sgn * Rb.col(k);
+  if (n_face_G.dot(sole_out_G) > -0.5) return;  // the box does not face the sole (a wall)
+  constexpr int kNx = 5;
+  constexpr int kNy = 3;
+  for (int ix = 0; ix < kNx; ++ix) {
+    for (int iy = 0; iy < kNy; ++iy) {
+      const Vec3 pl(half.x() * (-1.0 + 2.0 * ix / (kNx - 1)), half.y() * (-1.0 + 2.0 * iy / (kNy - 1)), -half.z());
+      const Vec3 p_G = c + R * pl;
+      const Vec3 pb = Rb.transpose() * (p_G - cb);
+      bool over = true;
+      for (Eigen::Index a = 0; a < 3; ++a) {
+        if (a != k) over = over && std::abs(pb[a]) <= hb[a];
+      }
+      const double depth = hb[k] - sgn * pb[k];  // below the face, along its normal
+      if (!over || depth <= 0.0 || depth > 2.0 * half.z()) continue;
+      if (out.count >= kMaxRawContacts) {
+        ++out.dropped;
+        continue;
+      }
+      RawContact& rc = out.c[static_cast<std::size_t>(out.count++)];
+      rc.p_G = p_G;
+      rc.n_G = n_face_G;
+      rc.depth_m = depth;
+      rc.object_id = g.object_id;
+    }
   }
 }
 

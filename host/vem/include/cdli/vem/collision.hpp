@@ -66,6 +66,7 @@ class World {
     bool bounded{true};
     std::array<double, 6> aabb{};  // minx, maxx, miny, maxy, minz, maxz
   };
+  void probe_sole_on_box(const Geom& g, const Mat3& R, const Vec3& c, const Vec3& half, RawContacts& out) const;
   Scene scene_;  // owns the mesh arrays ODE reads
   std::vector<Geom> geoms_;
   std::vector<dxTriMeshData*> meshes_;
