@@ -873,3 +873,36 @@ TEST(Walker, FromMachineCentresTheHipAndKeepsTheFeetApart) {
     EXPECT_LT(y + 0.06, ws.hi.y());
   }
 }
+
+// GIVEN an avatar that has drifted off the line it started on (the world moved sideways under
+// the lab) WHEN the walker lands its next steps THEN it steps back toward the line: each landing
+// moves sideways in the lab by steer_gain x the offset, at most steer_max_m; with steer_gain 0 it
+// lands on its foot line as before.
+TEST(Walker, AnAvatarOffItsStartLineStepsBackTowardIt) {
+  for (const double offset_m : {0.1, 0.3, -0.3}) {
+    for (const double gain : {0.0, 0.2}) {
+      WalkerConfig cfg;
+      cfg.steer_gain = gain;
+      PerfectRig rig(file_source(), cfg, flat);
+      (void)rig.step();  // the start line: the avatar's position now
+      rig.wfl.translation().y() += offset_m;
+      std::array<bool, 2> in_swing{false, false};
+      std::array<double, 2> land_y{std::nan(""), std::nan("")};
+      const int n = static_cast<int>(std::lround(2.0 * rig.gait.period_s() / rig.dt));
+      for (int i = 0; i < n; ++i) {
+        const auto before = rig.pk;
+        const WalkerOutput o = rig.step();
+        for (std::size_t k = 0; k < 2; ++k) {
+          if (o.foot[k].stance && in_swing[k]) land_y[k] = before[k].pose.p.y();
+          in_swing[k] = !o.foot[k].stance;
+        }
+      }
+      const double expect = std::clamp(-gain * offset_m, -cfg.steer_max_m, cfg.steer_max_m);
+      for (std::size_t k = 0; k < 2; ++k) {
+        ASSERT_TRUE(std::isfinite(land_y[k])) << k;
+        EXPECT_NEAR(land_y[k] - cfg.foot_y_G[k], expect, 1e-6)
+            << "foot " << k << " offset " << offset_m << " gain " << gain;
+      }
+    }
+  }
+}

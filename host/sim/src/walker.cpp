@@ -85,6 +85,7 @@ void Walker::reset() {
   rejected_ = 0;
   have_wfl_ = false;
   belt_world_ = Vec3::Zero();
+  have_line_ = false;
 }
 
 Wrench Walker::impedance(const Vec3& K, const Vec3& D, const Vec3& Kr, const Vec3& Dr, const Pose& desired,
@@ -174,6 +175,22 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
   wfl_t_s_ = t_s;
   have_wfl_ = true;
 
+  // The sideways step back toward the start line, in the lab.
+  const Mat3& Rw = world_from_lab.linear();
+  if (!have_line_) {
+    have_line_ = true;
+    line_p_ = out.hip_world;
+    line_yaw_ = std::atan2(Rw(1, 0), Rw(0, 0));
+  }
+  Vec3 step_back_G = Vec3::Zero();
+  if (cfg_.steer_gain > 0.0 && cfg_.steer_max_m > 0.0) {
+    const Vec3 off = out.hip_world - line_p_;
+    const Vec3 left_W(-std::sin(line_yaw_), std::cos(line_yaw_), 0.0);
+    const double lateral = left_W.dot(off);  // > 0: left of the line
+    const double s = std::clamp(-cfg_.steer_gain * lateral, -cfg_.steer_max_m, cfg_.steer_max_m);
+    step_back_G = Rw.transpose() * (left_W * s);
+    step_back_G.z() = 0.0;
+  }
   const double ramp = cfg_.start_ramp_s > 0.0 ? smoothstep(t_s / cfg_.start_ramp_s) : 1.0;
   const Mat3 R_lab_from_world = world_from_lab.linear().transpose();
   bool any_bad = false;
@@ -221,8 +238,9 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     };
     ground = rest_z(pk.pose.p.x(), pk.pose.p.y(), pk.pose.Q, ground);
     // Landing target in the lab and its ground, the world point predicted at touch-down.
-    const Vec3 target_xy(cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m,
-                         cfg_.foot_y_G[k], 0.0);
+    const Vec3 target_xy(
+        cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m + step_back_G.x(),
+        cfg_.foot_y_G[k] + step_back_G.y(), 0.0);
     auto landing_z = [&](double t_left_s, double fallback, double dx = 0.0, double dy = 0.0) {
       const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
       double z = fallback;

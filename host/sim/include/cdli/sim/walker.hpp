@@ -88,6 +88,13 @@ struct WalkerConfig {
   double wrench_scale{1.0};
   // Loop time of the gait at t_s = 0; NaN: the gait's double_support_start_s().
   double start_loop_s{std::numeric_limits<double>::quiet_NaN()};
+  // Keeping to the path: a person walking a straight path who finds themself off its line steps
+  // back toward it. Each landing moves sideways (in the lab) by steer_gain x the avatar's lateral
+  // offset from the line it started on, at most steer_max_m; the washout then recentres the walker
+  // and the world moves under it. 0: no correction (the avatar drifts with the washout's
+  // lateral belt).
+  double steer_gain{0.2};
+  double steer_max_m{0.05};
 
   // Hip at the centre of the platforms' common workspace, feet on lines +-max(hip half width,
   // half the platforms' minimum centre distance), so the two bounding boxes keep their gap.
@@ -171,6 +178,9 @@ class Walker {
   double wfl_t_s_{0.0};
   mech::Vec3 wfl_prev_{mech::Vec3::Zero()};
   mech::Vec3 belt_world_{mech::Vec3::Zero()};  // filtered velocity of world_from_lab's translation
+  bool have_line_{false};                      // the avatar's start line (world): a point and a heading
+  mech::Vec3 line_p_{mech::Vec3::Zero()};
+  double line_yaw_{0.0};
 };
 
 }  // namespace cdli::sim
