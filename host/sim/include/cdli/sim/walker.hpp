@@ -80,7 +80,11 @@ struct WalkerConfig {
   // force falls by leg_K_N_m per metre (the gait wrench scales down, to zero), so a foot thrown
   // off the floor does not push the platform back down with the full stance force.
   double leg_K_N_m{30000.0};
-  double leg_contact_tol_m{0.002};
+  // 6 mm, not 2: a sole that lands on a slope ~50 ms before its gait's heel strike rests 3-5 mm
+  // above the walker's ray-cast ground (the admittance holds it at the rendered surface), and
+  // under the heel strike's first few newtons the leg unloaded entirely, so the contact was
+  // rendered in null force and the plate turned freely until the load came (1.2 kN, over-speed).
+  double leg_contact_tol_m{0.006};
   std::array<mech::Aabb, 2> foot_PF{mech::Aabb{mech::Vec3(-0.13, -0.05, 0.0), mech::Vec3(0.13, 0.05, 0.08)},
                                     mech::Aabb{mech::Vec3(-0.13, -0.05, 0.0), mech::Vec3(0.13, 0.05, 0.08)}};
   double transition_s{0.04};
