@@ -133,6 +133,10 @@ int main(int argc, char** argv) {
     epoch = r;
   }
 
+  // Provisioning is a factory step before any control loop, which is what kicks the watchdog: its
+  // parameter write ends in fdatasync, unbounded on a loaded Linux disk (over the 100 ms default
+  // in a clean-clone CI run, which "reset" the provisioning process and failed the test).
+  if (provision) opt.watchdog_ms = 10000U;
   static cdli::board::LinuxBoard board;
   const std::string err = board.open(opt);
   if (!err.empty()) {
