@@ -177,6 +177,29 @@ TEST(DdsTopics, EveryTopicRoundTripsFieldForFieldOnLoopback) {
 }
 
 // Two CDLIs on one network: each machine's partition hides it from the other.
+// GIVEN a bridge that wrote a command reply before it had matched a new client's reader (the
+// discovery gap a fresh cdli-ctl meets) WHEN that reader matches afterwards THEN the reply still
+// arrives: it is kept by the writer, not lost.
+TEST(DdsTopics, CommandReplyWrittenBeforeTheClientsReaderMatchedStillReachesIt) {
+  EXPECT_TRUE(qos_of(Topic::kCommandReply).transient_local);
+  Node bridge, client;
+  NodeOptions o;
+  o.machine = unique_machine("reply");
+  ASSERT_EQ(bridge.open(o), "");
+  ASSERT_GT(bridge.writer(Topic::kCommandReply), 0) << bridge.error();
+  cdli_msg_CommandReply rep{};
+  rep.nonce = 0xDEC0DEU;
+  rep.accepted = 0U;
+  (void)std::snprintf(rep.text, sizeof(rep.text), "unknown parameter 'x'");
+  ASSERT_TRUE(bridge.write(Topic::kCommandReply, &rep)) << bridge.error();
+  ASSERT_EQ(client.open(o), "");
+  ASSERT_GT(client.reader(Topic::kCommandReply), 0) << client.error();
+  cdli_msg_CommandReply in{};
+  ASSERT_TRUE(wait_for([&] { return client.take(Topic::kCommandReply, &in, sizeof(in), 1) == 1; }, 5000));
+  EXPECT_EQ(in.nonce, rep.nonce);
+  EXPECT_STREQ(in.text, rep.text);
+}
+
 TEST(DdsTopics, AnotherMachinesPartitionSeesNothing) {
   Node a, same, other;
   NodeOptions oa;

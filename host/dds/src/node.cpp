@@ -16,13 +16,16 @@ namespace {
 // within ~50 ms (issue: deadline-missed keeps firing after a publisher dies and the instance
 // never goes NOT_ALIVE, so liveliness, not the deadline, detects a lost publisher). Events,
 // commands and the geometry are reliable; events and the geometry transient-local so that a
-// dashboard started late sees the log and the machine.
+// dashboard started late sees the log and the machine. Command replies are transient-local too:
+// discovery is not symmetric, so a new cdli-ctl's reader can see the bridge's reply writer before
+// that writer has matched the reader, and a reply written in that gap (an immediate refusal such
+// as an unknown parameter) was lost to a volatile writer; the reader picks its own by nonce.
 const std::array<TopicQos, kTopics> kTable{{
     {"cdli/PlatformState", &cdli_msg_PlatformState_desc, false, false, 1, 100, 50},
     {"cdli/ReelStates", &cdli_msg_ReelStates_desc, false, false, 1, 200, 50},
     {"cdli/SafetyEvent", &cdli_msg_SafetyEvent_desc, true, true, 64, 0, 0},
     {"cdli/Command", &cdli_msg_Command_desc, true, false, 16, 0, 0},
-    {"cdli/CommandReply", &cdli_msg_CommandReply_desc, true, false, 16, 0, 0},
+    {"cdli/CommandReply", &cdli_msg_CommandReply_desc, true, true, 16, 0, 0},
     {"cdli/BridgeStats", &cdli_msg_BridgeStats_desc, false, false, 1, 500, 50},
     {"cdli/Geometry", &cdli_msg_Geometry_desc, true, true, 1, 0, 0},
 }};
