@@ -253,6 +253,33 @@ TEST(SilLoop, TheWalkOverTheDemoScenesFlatFloorStaysActiveForTenSeconds) {
   EXPECT_GT(L.avatar_advance_m, 0.3 * L.gait_speed_m_s * (dur - 1.0));
 }
 
+// GIVEN a walk whose machine stops (a 3000 N stamp trips the wrench hazard) WHEN the run goes on
+// THEN the walk's rendered part ends where the host left ACTIVE: the avatar's speed and the swing
+// force are of that part (a braked plate holding a swinging foot is not transparency), while the
+// walk's whole time is still reported.
+TEST(SilLoop, GivenAWalkStoppedByAHazardThenItsSpeedAndSwingForceAreOfTheActivePartOnly) {
+  sil::SilConfig cfg = walk_config(1.6);
+  sil::FaultSpec f;
+  ASSERT_EQ(sil::parse_fault("wrench-spike@1.1,platform=0", f), "");
+  cfg.faults.push_back(f);
+  auto s = make(cfg);
+  ASSERT_TRUE(s);
+  s->run();
+  const auto& sum = s->summary();
+  const auto& L = sum.loop;
+  ASSERT_EQ(sum.faults.size(), 1U);
+  ASSERT_GE(sum.faults[0].host_detect_s, 0.0);
+  EXPECT_NE(L.host_state, "ACTIVE");
+  const double walk_t0_s = L.t_active_s + cfg.walk_from_s;
+  const double stop_s = f.t_s + sum.faults[0].host_detect_s;
+  EXPECT_NEAR(L.walk_active_s, stop_s - walk_t0_s, 0.003);
+  EXPECT_GT(L.walk_time_s, L.walk_active_s + 0.3);
+  EXPECT_NEAR(L.avatar_speed_m_s, L.avatar_advance_active_m / L.walk_active_s, 1e-12);
+  EXPECT_TRUE(std::isfinite(L.swing_h_a_rms_N[0]));
+  std::printf("[ figure   ] walk ACTIVE %.3f of %.3f s, stopped at %.3f s, advance %.3f m\n", L.walk_active_s,
+              L.walk_time_s, stop_s, L.avatar_advance_active_m);
+}
+
 // The reel's loop rate: the MCU runs it at 5 kHz, the Linux reel board (cdli-reel) at 1 kHz so
 // that 16 processes fit on this machine. There the tension loop's bandwidth is capped by its
 // delay; with a budget of 1.5 periods (35 Hz, Kp 3.5) a cable the platform reels in at ~1 m/s

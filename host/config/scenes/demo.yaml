@@ -1,6 +1,6 @@
-# The walk scene of the simulator issue: the avatar starts near x = 0 and walks along +x at
-# ~1.2 m/s for 60 s (~72 m). Floor, a 4-degree slope up, a plateau, the slope down, then 3 stairs
-# (rise 0.15 m, run 0.60 m: one step of the real gait per tread) onto a landing that runs to the end.
+# The walk scene of the simulator issue: the avatar starts near x = 0 and walks along +x at the
+# real gait's 0.55 m/s for 60 s (~33 m). Floor, a 4-degree slope up, a plateau, the slope down,
+# then at 22 m (~42 s) 3 stairs (rise 0.15 m, run 0.60 m) onto a landing that runs to the end.
 # World frame, z up, SI units. Format: docs/vem.md.
 materials:
   - {name: concrete, id: 1, kind: rigid, stiffness_N_m: 1.0e5, damping_N_s_m: 500, mu_s: 0.8, mu_c: 0.6, restitution: 0.2}

@@ -144,6 +144,7 @@ struct Sil::Impl {
   std::array<mech::Tensions, 2> last_sp{};
   std::array<haptics::ClassVector, 2> last_classes{};
   bool have_last_sp{false};
+  bool walk_still_active{true};  // walking and the host has not left ACTIVE since
   double swing_sq[2]{0.0, 0.0};
   double swing_n[2]{0.0, 0.0};
   double walker_sum[2]{0.0, 0.0};
@@ -671,6 +672,7 @@ struct Sil::Impl {
     LoopFigures& L = sum.loop;
     const control::MachineOutputs& out = mc->output();
     if (t_active_s < 0.0 || fixture_release > 0.0) return;
+    if (walking) walk_still_active = walk_still_active && out.state == control::HostState::kActive;
     bool switched = false;
     for (int k = 0; k < 2; ++k) {
       const auto ku = static_cast<std::size_t>(k);
@@ -707,7 +709,7 @@ struct Sil::Impl {
       if (walking) {
         const sim::FootOutput& fo = wout.foot[ku];
         const double tr = walker->config().transition_s;
-        if (!fo.stance && fo.phase_since_s > tr && fo.phase_since_s < fo.phase_duration_s - tr) {
+        if (walk_still_active && !fo.stance && fo.phase_since_s > tr && fo.phase_since_s < fo.phase_duration_s - tr) {
           swing_sq[ku] += f * f;
           swing_n[ku] += 1.0;
         }
@@ -732,6 +734,10 @@ struct Sil::Impl {
       if (L.walk_time_s == 0.0) avatar0 = wout.hip_world;
       L.walk_time_s = now_s() - walk_t0_s;
       L.avatar_advance_m = wout.hip_world.x() - avatar0.x();
+      if (walk_still_active) {
+        L.walk_active_s = L.walk_time_s;
+        L.avatar_advance_active_m = L.avatar_advance_m;
+      }
     }
     if (switched) ++L.class_switches;
     for (int k = 0; k < 2; ++k) {
@@ -769,7 +775,7 @@ struct Sil::Impl {
       L.walker_mean_xy_m[ku] = walker_n > 0.0 ? walker_sum[ku] / walker_n : 0.0;
     }
     if (walker) L.gait_speed_m_s = walker->gait().speed_m_s();
-    L.avatar_speed_m_s = L.walk_time_s > 0.0 ? L.avatar_advance_m / L.walk_time_s : 0.0;
+    L.avatar_speed_m_s = L.walk_active_s > 0.0 ? L.avatar_advance_active_m / L.walk_active_s : 0.0;
     L.stairs_climbed = 0;
     for (const auto& lv : stair_levels) L.stairs_climbed += lv.reached ? 1 : 0;
     if (L.min_otd_margin_N > 1e299) L.min_otd_margin_N = 0.0;

@@ -327,6 +327,8 @@ static int run(int argc, char** argv) {
                   {"walk",
                    {{"walk_time_s", L.walk_time_s},
                     {"avatar_advance_m", L.avatar_advance_m},
+                    {"walk_active_s", L.walk_active_s},
+                    {"avatar_advance_active_m", L.avatar_advance_active_m},
                     {"avatar_speed_m_s", L.avatar_speed_m_s},
                     {"gait_speed_m_s", L.gait_speed_m_s},
                     {"stairs_climbed", L.stairs_climbed},

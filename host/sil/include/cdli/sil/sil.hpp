@@ -147,12 +147,17 @@ struct LoopFigures {
   // Walk.
   double walk_time_s{0.0};
   double avatar_advance_m{0.0};
+  // The walk while the machine rendered it: from its start until the host first left ACTIVE (a
+  // braked machine holds the feet, so time after a stop would dilute the speed and the swing
+  // force would be the walker pulling on a held plate). The speed and h_a are of this part.
+  double walk_active_s{0.0};
+  double avatar_advance_active_m{0.0};
   double avatar_speed_m_s{0.0};
   double gait_speed_m_s{0.0};
   int stairs_climbed{0};
   double max_avatar_z_m{0.0};
   std::array<double, 2> walker_mean_xy_m{0.0, 0.0};  // mean of both feet in the lab, vs the workspace centre
-  std::array<double, 2> swing_h_a_rms_N{0.0, 0.0};
+  std::array<double, 2> swing_h_a_rms_N{0.0, 0.0};   // while ACTIVE
   std::uint64_t vem_samples{0};
   std::string host_state;
   std::uint16_t hazards_left{0};
