@@ -4,6 +4,7 @@
 // solvers (a barrier SOCP for sticking, brute force over active sets for slipping).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 
@@ -134,6 +135,47 @@ TEST(Fop, CentreOfPressureOutsideTheSupportIsUnbalancedNotACrash) {
     EXPECT_GE(-G.z(), -1e-9);  // pushes, never pulls
   }
   EXPECT_LE(r.iterations, 3 * fop.config().max_newton);
+}
+
+// Recorded in the SIL walk (seed 1, 43.155 s): the toe's 4.7 cm strip of a sole on a stair's
+// tread, its normal tilted 0.4 mrad, the foot's centre of pressure 0.15 mm behind the strip's back
+// edge. GIVEN no pushing equilibrium THEN the distribution is the closest pushing one (unbalanced
+// by a fraction of a N m), not a "slip" that balances the moment through the 0.4 mrad tilt with
+// 2000-3600 N of opposed tangential forces (rendered as kinetic friction, they pushed the plate
+// 340 N forward and a reel latched). Oracle: the forces of the support's own statics (Sum|G| of
+// the order of |f|), and the residual of what is left out.
+TEST(Fop, GivenTheCentreOfPressureJustOffAToeStripThenNoHugeOpposedForcesBalanceItThroughTheTilt) {
+  Contacts c;
+  c.count = 4;
+  const double xs[4] = {0.13, 0.13, 0.083558, 0.08275};
+  const double ys[4] = {0.05, -0.05, 0.05, -0.05};
+  const Vec3 n = Vec3(-0.000381, -0.000119, 1.0).normalized();
+  for (int i = 0; i < 4; ++i) {
+    auto& p = c.points[static_cast<std::size_t>(i)];
+    p.q_PF = Vec3(xs[i], ys[i], 0.0);
+    p.n_PF = n;
+    p.t_PF = n.cross(Vec3::UnitY()).cross(n).normalized();
+    p.penetration_m = 0.0012;
+  }
+  Wrench h_a;
+  h_a << 92.0, 41.2, -703.7, 2.08, 58.43, -4.70;
+  const Selection s = pushing_selection(c, h_a);
+  Fop fop;
+  const FopResult r = fop.solve(c, s, 0.6, h_a);
+  double sum_N = 0.0;
+  for (int i = 0; i < 4; ++i) sum_N += r.gamma_a_PF[static_cast<std::size_t>(i)].norm();
+  EXPECT_NE(r.status, FopStatus::kStick);
+  EXPECT_LE(sum_N, 1.5 * h_a.head<3>().norm()) << to_string(r.status);
+  EXPECT_EQ(r.status, FopStatus::kUnbalanced);
+  // What is left out is of the order of the moment of 0.15 mm of centre of pressure (0.1 N m;
+  // the elastic stage trades its residual against |G|^2 at 1e6), not of newtons.
+  EXPECT_LE(r.residual, 2.0);
+  std::printf("[ figure   ] %s: sum |G| %.1f N for |f| %.1f N, residual %.3f\n", to_string(r.status), sum_N,
+              h_a.head<3>().norm(), r.residual);
+  for (int i = 0; i < 4; ++i) {
+    const Vec3& G = r.gamma_a_PF[static_cast<std::size_t>(i)];
+    EXPECT_GE(-n.dot(G), -1e-9);  // pushes, never pulls
+  }
 }
 
 TEST(Fop, BadInputIsAValueNotACrash) {

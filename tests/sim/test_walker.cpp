@@ -566,8 +566,8 @@ struct Landing {
   Mat3 Q;
   double world_x;
 };
-std::vector<Landing> landing_orientations(const TerrainHeight& terrain, double periods) {
-  WalkerConfig cfg;
+std::vector<Landing> landing_orientations(const TerrainHeight& terrain, double periods,
+                                          const WalkerConfig& cfg = WalkerConfig{}) {
   PerfectRig rig(file_source(), cfg, terrain);
   std::vector<Landing> out;
   std::array<Landing, 2> last{Landing{Mat3::Identity(), 0.0}, Landing{Mat3::Identity(), 0.0}};
@@ -595,9 +595,12 @@ TEST(Walker, TheSoleLandsFlatOnASlopeAndLevelOverAStairEdge) {
   ASSERT_GE(slope.size(), 4U);
   const Vec3 n(-std::sin(a), 0.0, std::cos(a));
   for (const Landing& l : slope) EXPECT_LT(std::acos(std::min(1.0, l.Q.col(2).dot(n))), 1e-3);
-  // Stairs of 0.15 m every 0.3 m: a 0.26 m sole spans at most one edge; some landings straddle one.
+  // Stairs of 0.15 m every 0.3 m: a 0.26 m sole spans at most one edge; some landings straddle one
+  // (footholds off: a 0.3 m tread has no room for the sole and its margins anyway).
   auto stair = [](double x, double) { return 0.15 * std::floor(x / 0.3); };
-  const auto stairs = landing_orientations(stair, 6.0);
+  WalkerConfig no_footholds;
+  no_footholds.foothold_max_shift_m = 0.0;
+  const auto stairs = landing_orientations(stair, 6.0, no_footholds);
   ASSERT_GE(stairs.size(), 4U);
   int straddling = 0;
   for (const Landing& l : stairs) {
@@ -605,6 +608,27 @@ TEST(Walker, TheSoleLandsFlatOnASlopeAndLevelOverAStairEdge) {
     if (stair(l.world_x + 0.13, 0.0) != stair(l.world_x - 0.13, 0.0)) ++straddling;
   }
   EXPECT_GT(straddling, 0);
+}
+
+// GIVEN the demo's stairs (0.15 m rise, 0.60 m treads) WHEN the walker climbs them THEN every sole
+// lands on one tread, the whole 0.26 m of it, as a person places a foot on stairs; the same walk
+// without footholds lands across a nosing (the oracle that the stairs do test the rule).
+TEST(Walker, OnStairsEverySoleLandsOnOneTreadNotAcrossANosing) {
+  auto stair = [](double x, double) { return 0.15 * std::clamp(std::floor(x / 0.6), 0.0, 40.0); };
+  auto straddles = [&](const std::vector<Landing>& ls) {
+    int n = 0;
+    for (const Landing& l : ls) n += stair(l.world_x + 0.13, 0.0) != stair(l.world_x - 0.13, 0.0) ? 1 : 0;
+    return n;
+  };
+  WalkerConfig off;
+  off.foothold_max_shift_m = 0.0;
+  const auto plain = landing_orientations(stair, 8.0, off);
+  const auto placed = landing_orientations(stair, 8.0);
+  ASSERT_GE(placed.size(), 10U);
+  EXPECT_GT(straddles(plain), 0);
+  EXPECT_EQ(straddles(placed), 0);
+  std::printf("[ figure   ] %zu landings on 0.6 m treads: %d across a nosing without footholds, %d with\n",
+              placed.size(), straddles(plain), straddles(placed));
 }
 
 TEST(Walker, LegImpedanceIsStiffnessTimesError) {

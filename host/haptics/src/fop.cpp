@@ -2,6 +2,7 @@
 #include "cdli/haptics/fop.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 
 namespace cdli::haptics {
@@ -74,6 +75,30 @@ void project_half(const Vec3& x, Vec3& p, Mat3& J) {
     p(2) = 0.0;
     J(2, 2) = 0.0;
   }
+}
+
+// The statics of a support bound any true distribution of the action over it: the force |f|
+// plus, at each end of the support's diameter D, a couple |m_c| / D of the moment about the
+// contacts' centroid. A half-space solution whose forces add up to more than twice that balances
+// the action through lever arms the sole does not have (a normal tilted by 1e-4 rad, a point
+// 0.1 mm off the sole's plane: 2000 N of opposed tangential forces for 20 N m): no pushing
+// equilibrium exists, and the elastic stage is the answer.
+bool within_support_statics(const Contacts& c, const Wrench& h_a_PF, const std::array<Vec3, kMaxContacts>& G) {
+  Vec3 centroid = Vec3::Zero();
+  for (int i = 0; i < c.count; ++i) centroid += c.points[static_cast<std::size_t>(i)].q_PF;
+  centroid /= static_cast<double>(c.count);
+  double d = 0.0;
+  double sum = 0.0;
+  for (int i = 0; i < c.count; ++i) {
+    for (int j = i + 1; j < c.count; ++j) {
+      d = std::max(d, (c.points[static_cast<std::size_t>(i)].q_PF - c.points[static_cast<std::size_t>(j)].q_PF).norm());
+    }
+    sum += G[static_cast<std::size_t>(i)].norm();
+  }
+  const Vec3 f = h_a_PF.head<3>();
+  const Vec3 m_c = h_a_PF.tail<3>() - centroid.cross(f);
+  const double bound = 2.0 * (f.norm() + 2.0 * m_c.norm() / std::max(d, 1e-3));
+  return sum <= bound;
 }
 
 }  // namespace
@@ -270,8 +295,12 @@ FopResult Fop::solve(const Contacts& c, const Selection& s, double mu_s, const W
     r.status = FopStatus::kStick;
   } else {
     y.setZero();
-    if (newton(p, Cone::kHalfSpace, 0.0, y, iters)) {
+    bool slip = newton(p, Cone::kHalfSpace, 0.0, y, iters);
+    if (slip) {
       primal(y, Cone::kHalfSpace);
+      slip = within_support_statics(c, h_a_PF, r.gamma_a_PF);
+    }
+    if (slip) {
       r.status = FopStatus::kSlip;
     } else {
       y.setZero();

@@ -1095,6 +1095,9 @@ double Sil::time_s() const {
 const control::MachineController* Sil::controller() const {
   return impl_->mc.get();
 }
+const sim::WalkerOutput* Sil::walker_output() const {
+  return impl_->walking ? &impl_->wout : nullptr;
+}
 void Sil::operator_stop() {
   if (impl_->mc) impl_->mc->stop();
 }

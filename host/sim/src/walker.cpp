@@ -238,9 +238,11 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     };
     ground = rest_z(pk.pose.p.x(), pk.pose.p.y(), pk.pose.Q, ground);
     // Landing target in the lab and its ground, the world point predicted at touch-down.
-    const Vec3 target_xy(
+    const Vec3 target_base(
         cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m + step_back_G.x(),
         cfg_.foot_y_G[k] + step_back_G.y(), 0.0);
+    Vec3 target_xy = target_base;
+    if (!ph.stance && fs.swing.valid) target_xy.x() += fs.swing.foothold_dx_m;
     auto landing_z = [&](double t_left_s, double fallback, double dx = 0.0, double dy = 0.0) {
       const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
       double z = fallback;
@@ -267,6 +269,46 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
       return rest_z(target_xy.x() + shift.x(), target_xy.y() + shift.y(), Q_land, landing_z(t_left_s, fallback));
     };
+    // A height step under the sole landing at lab x + dx (world point predicted t_left_s ahead):
+    // any two ground samples 2 cm apart along its length (and margins), on its centre line and
+    // both edges, differing by more than foothold_step_m.
+    auto step_under_sole = [&](double t_left_s, double dx, double z_guess, double margin_m) {
+      const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
+      const double x0 = target_base.x() + shift.x() + dx + sole.lo.x() - margin_m;
+      const double x1 = target_base.x() + shift.x() + dx + sole.hi.x() + margin_m;
+      constexpr double kSample_m = 0.02;
+      const int n = std::clamp(static_cast<int>(std::ceil((x1 - x0) / kSample_m)), 1, 40);
+      for (int e = 0; e < 3; ++e) {
+        const double y = target_base.y() + shift.y() + (e == 0 ? 0.0 : (e == 1 ? sole.lo.y() : sole.hi.y()));
+        double prev = 0.0;
+        for (int i = 0; i <= n; ++i) {
+          double h = z_guess;
+          if (!ground_lab_z(world_from_lab, terrain, x0 + (x1 - x0) * i / n, y, z_guess, h)) return false;
+          if (i > 0 && std::fabs(h - prev) > cfg_.foothold_step_m) return true;
+          prev = h;
+        }
+      }
+      return false;
+    };
+    // The shift nearest to `plan_dx` (2 cm steps, the shorter step first) that puts the sole on one
+    // level; `plan_dx` itself while it still does (by keep_margin_m). Searching near the plan, not
+    // near the gait's own landing, keeps a foothold from jumping to the next tread mid-swing as
+    // the prediction moves.
+    auto foothold = [&](double t_left_s, double plan_dx, double z_guess, double keep_margin_m) {
+      if (cfg_.foothold_max_shift_m <= 0.0 || !step_under_sole(t_left_s, plan_dx, z_guess, keep_margin_m)) {
+        return plan_dx;
+      }
+      const double lim = cfg_.foothold_max_shift_m;
+      const int n = static_cast<int>(2.0 * lim / 0.02 + 1e-9);
+      for (int i = 1; i <= n; ++i) {
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+          const double dx = plan_dx + sgn * 0.02 * i;
+          if (std::fabs(dx) > lim + 1e-9) continue;
+          if (!step_under_sole(t_left_s, dx, z_guess, cfg_.foothold_margin_m)) return dx;
+        }
+      }
+      return plan_dx;  // no level foothold within reach: step where planned
+    };
     if (!fs.initialised || ph.stance != fs.stance) {
       fs.switch_t_s = fs.initialised ? t_s : -1e9;
       fs.from = fs.last_out;
@@ -279,7 +321,12 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         sw.t1_s = t_s + remaining;
         sw.start = pk.pose;
         sw.v0 = pk.v_G;
+        sw.foothold_dx_m = 0.0;
+        sw.foothold_plan_dx_m = 0.0;
         if (remaining >= kMinSwing_s) {
+          sw.foothold_dx_m = foothold(remaining, 0.0, ground, cfg_.foothold_margin_m);
+          sw.foothold_plan_dx_m = sw.foothold_dx_m;
+          target_xy.x() = target_base.x() + sw.foothold_dx_m;
           const double zc = landing_z(remaining, ground);
           sw.target_Q = landing_tilt(remaining, zc);
           sw.target = Vec3(target_xy.x(), target_xy.y(), landing_height(remaining, zc, sw.target_Q));
@@ -296,6 +343,13 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         (t_s - fs.swing.t0_s) < kReplanUntil * (fs.swing.t1_s - fs.swing.t0_s) &&
         fs.swing.t1_s - fs.swing.t0_s >= kMinSwing_s) {
       Swing& sw = fs.swing;
+      // The foothold follows the newest prediction of the landing point too, at the height's
+      // rate, so that the reference does not jump.
+      sw.foothold_plan_dx_m = foothold(remaining, sw.foothold_plan_dx_m, sw.target.z(), cfg_.foothold_keep_margin_m);
+      const double dx_step = kReplanRate_m_s * dt_s;
+      sw.foothold_dx_m += std::clamp(sw.foothold_plan_dx_m - sw.foothold_dx_m, -dx_step, dx_step);
+      target_xy.x() = target_base.x() + sw.foothold_dx_m;
+      sw.target.x() = target_xy.x();
       const double z_new = landing_height(remaining, sw.target.z(), sw.target_Q);
       const double step = kReplanRate_m_s * dt_s;
       sw.target.z() += std::clamp(z_new - sw.target.z(), -step, step);
@@ -364,6 +418,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       fo.v_desired_G = v_d;
       fo.w_desired_G = w_d;
       fo.ground_z_G = fs.swing.target.z();
+      fo.foothold_dx_m = fs.swing.foothold_dx_m;
     }
   }
   if (any_bad) {

@@ -239,6 +239,8 @@ class Sil {
   [[nodiscard]] std::string host_state() const;
   // The host controller (nullptr for HostKind::kStatic).
   [[nodiscard]] const control::MachineController* controller() const;
+  // The walker's last output (nullptr until it walks).
+  [[nodiscard]] const sim::WalkerOutput* walker_output() const;
   // The operator's controlled stop of both platforms (HostKind::kController; nothing otherwise).
   void operator_stop();
 

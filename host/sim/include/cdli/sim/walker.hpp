@@ -99,6 +99,19 @@ struct WalkerConfig {
   // lateral belt).
   double steer_gain{0.2};
   double steer_max_m{0.05};
+  // Footholds: a person on stairs puts the whole sole on one tread, not across a nosing (the toe
+  // stubs the riser, or the heel hangs over the step below and the centre of pressure leaves the
+  // support). Where the ground under the planned sole (its length plus foothold_margin_m at each
+  // end) has a height step above foothold_step_m between samples 2 cm apart, the landing moves
+  // along x by the smallest shift up to foothold_max_shift_m (shorter or longer step) that clears
+  // it. The margin covers the error of the landing point's prediction (the belt's speed changes
+  // over the swing: 5 cm measured); a planned foothold is kept while it clears the step by
+  // foothold_keep_margin_m, so it does not flap. An incline is not a step (0.2 rad is 4 mm per
+  // 2 cm). 0: off.
+  double foothold_max_shift_m{0.20};
+  double foothold_margin_m{0.07};
+  double foothold_keep_margin_m{0.03};
+  double foothold_step_m{0.02};
 
   // Hip at the centre of the platforms' common workspace, feet on lines +-max(hip half width,
   // half the platforms' minimum centre distance), so the two bounding boxes keep their gap.
@@ -114,11 +127,12 @@ struct FootOutput {
   mech::Pose desired;                          // desired foot pose (stance: x, y of the platform)
   mech::Vec3 v_desired_G{mech::Vec3::Zero()};  // desired twist
   mech::Vec3 w_desired_G{mech::Vec3::Zero()};
-  double ground_z_G{0.0};    // expected ground under the foot (stance) or at the landing (swing), lab
-  double support{1.0};       // stance: 1 = the gait wrench, 0 = the support impedance only
-  double leg_contact{1.0};   // stance: 1 = the sole is on the ground, 0 = the leg pushes on nothing
-  bool terrain_held{false};  // the terrain gave no finite height: the last good one is used
-  bool bad_input{false};     // this foot's kinematics were rejected: zero wrench, state held
+  double ground_z_G{0.0};     // expected ground under the foot (stance) or at the landing (swing), lab
+  double support{1.0};        // stance: 1 = the gait wrench, 0 = the support impedance only
+  double leg_contact{1.0};    // stance: 1 = the sole is on the ground, 0 = the leg pushes on nothing
+  bool terrain_held{false};   // the terrain gave no finite height: the last good one is used
+  bool bad_input{false};      // this foot's kinematics were rejected: zero wrench, state held
+  double foothold_dx_m{0.0};  // swing: the landing's shift onto one level (WalkerConfig::foothold_*)
 };
 
 struct WalkerOutput {
@@ -158,6 +172,8 @@ class Walker {
     mech::Mat3 target_Q{mech::Mat3::Identity()};  // the landing orientation (flat on the terrain)
     mech::Vec3 v0{mech::Vec3::Zero()};            // platform velocity at lift-off
     double apex_z{0.0};
+    double foothold_dx_m{0.0};       // the landing's shift along x onto one level (cfg foothold_*)
+    double foothold_plan_dx_m{0.0};  // the shift chosen; foothold_dx_m moves toward it at a bounded rate
   };
   struct FootState {
     bool initialised{false};
