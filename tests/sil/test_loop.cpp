@@ -299,21 +299,45 @@ TEST(SilLoop, TheWalkHoldsWithTheLinuxBoardsOneKilohertzReels) {
   EXPECT_EQ(sum.reels_active, 16);
 }
 
-// DISABLED: the 60 s walk does not stay ACTIVE yet (docs/sil.md, "What is not met"): it ends
-// at 14-21 s where a sole rocks on the seams of the slope (its foot and its top), a reel latching
-// on a collapsed tension or an over-speed. The asserts are the figures as specified.
-TEST(SilLoop, DISABLED_WalkSixtySecondsOverTheDemoScene) {
-  auto s = make(walk_config(60.0));
+// The walk figure of the simulator issue, over the demo scene with the real gait (seed 1): the
+// machine stays ACTIVE for the 60 s, the avatar advances at the gait's speed (within 10 %) and
+// climbs the 3 stairs, the walker's mean stays within 0.3 m of the workspace centre and every cable
+// within [tau_min, tau_max]. Measured: 0.535 against 0.547 m/s, 3 stairs, mean (0.011, 0.004) m,
+// tensions 55.9-767 N. Under the sanitizers (a Debug build, ~10x slower) the first 15 s: ACTIVE
+// and within the limits; the stairs come at 42 s.
+TEST(SilLoop, WalkSixtySecondsOverTheDemoSceneAtTheGaitsSpeedUpTheStairsWithinTheTensionLimits) {
+  const double dur = kScale < 1.0 ? 15.0 : 60.0;
+  auto s = make(walk_config(dur));
   ASSERT_TRUE(s);
   s->run();
   const auto& sum = s->summary();
   const auto& L = sum.loop;
+  std::printf(
+      "[ figure   ] walk %.0f s: %s, %.3f m/s against the gait's %.3f, %d stairs, walker mean (%.3f, %.3f) m, "
+      "tensions %.1f-%.1f N, class-switch step %.0f N, swing h_a %.1f/%.1f N RMS\n",
+      dur, L.host_state.c_str(), L.avatar_speed_m_s, L.gait_speed_m_s, L.stairs_climbed, L.walker_mean_xy_m[0],
+      L.walker_mean_xy_m[1], sum.min_tension_N, sum.max_tension_N, L.max_switch_setpoint_step_N, L.swing_h_a_rms_N[0],
+      L.swing_h_a_rms_N[1]);
   EXPECT_EQ(L.host_state, "ACTIVE");
-  EXPECT_NEAR(L.avatar_speed_m_s, L.gait_speed_m_s, 0.1 * L.gait_speed_m_s);
-  EXPECT_EQ(L.stairs_climbed, 3);
+  EXPECT_EQ(sum.reels_active, 16);
+  EXPECT_TRUE(sum.all_within_limits);
   EXPECT_LE(std::fabs(L.walker_mean_xy_m[0]), 0.3);
   EXPECT_LE(std::fabs(L.walker_mean_xy_m[1]), 0.3);
-  EXPECT_TRUE(sum.all_within_limits);
+  if (kScale < 1.0) return;
+  EXPECT_NEAR(L.avatar_speed_m_s, L.gait_speed_m_s, 0.1 * L.gait_speed_m_s);
+  EXPECT_EQ(L.stairs_climbed, 3);
+}
+
+// DISABLED: two of the walk's figures are not met yet (docs/sil.md, "What is not met"): the
+// largest commanded-tension step on a contact-class switch (~300-600 N per cycle against 50) and
+// the force the walker feels in swing (25-33 N RMS against 20). The asserts are the figures as
+// specified.
+TEST(SilLoop, DISABLED_WalkSixtySecondsClassSwitchStepsAndSwingTransparency) {
+  auto s = make(walk_config(60.0));
+  ASSERT_TRUE(s);
+  s->run();
+  const auto& L = s->summary().loop;
+  EXPECT_EQ(L.host_state, "ACTIVE");
   EXPECT_LE(L.max_switch_setpoint_step_N, 50.0);
   EXPECT_LE(L.swing_h_a_rms_N[0], 20.0);
   EXPECT_LE(L.swing_h_a_rms_N[1], 20.0);

@@ -106,7 +106,13 @@ struct PlatformControllerConfig {
   haptics::FootCycleConfig haptics{};
   mech::DkpOptions dkp{};
   LimitsConfig limits{};
-  double otd_margin_N{5.0};  // the OTD works in [tau_min + margin, tau_max - margin]
+  // The OTD works in [tau_min + margin, tau_max - margin]: the room the reels' tension loops
+  // need around the plan. 80 N, not 5: with 5 every cable of the SIL walk spent 4-6 s of 60 below
+  // tau_min (the lowest planned cables dip under the foot's impacts and the platform's fast
+  // turns, the loops' RMS error is 5 N but their transients are tens), and the walk stopped at the
+  // stairs on a slack cable. With 80 (a planned minimum of 110 N, 5 % of tau_max) 11 of 12 seeds
+  // walk the 60 s with every cable above 47 N (docs/sil.md).
+  double otd_margin_N{80.0};
   double nominal_dt_s{1e-3};
   double max_dt_s{0.05};  // a longer measured period is not plausible
   // True: accelerations from the IMU, and none (flagged) when it is invalid. False: from the
