@@ -554,6 +554,26 @@ objects:
 // faces of the slope's top edge and rolled by 3 mrad touches the edge across its width, but ODE
 // names one corner (both boxes the same one). The host then renders a point contact with every
 // rotation free, and the SIL walk's plate spun on it. The VEM probes the sole against such a box.
+// GIVEN a foot lifting past a stair's nosing, its toe 1 mm into the riser of the demo's third
+// stair (x = 23.2 m, top 0.45 m) and its sole 2 cm below that tread (recorded in the SIL walk,
+// seed 1, 45.082 s) THEN its contacts are the riser's (normal against the toe), none the tread's
+// 2 cm deep: the sole is beside the step, not on it.
+TEST(Vem, GivenAToeAgainstARiserBelowTheTreadThenItsContactsAreTheRisersNotTheTreadsTop) {
+  // Yawed 0.03 rad as recorded, so one toe corner leads: box-box reports that corner alone and
+  // the sole probe runs.
+  for (const double yaw : {0.03, -0.03}) {
+    const double lead_m = 0.13 * std::cos(yaw) + 0.05 * std::abs(std::sin(yaw));
+    const ContactSet s = set_at(shipped("demo.yaml"),
+                                pose(Vec3(23.2 + 0.001 - lead_m, 0.15, 0.45 - 0.02), rpy_rad(0.002, 0.005, yaw)));
+    ASSERT_GE(s.count, 1) << "yaw " << yaw;
+    for (int i = 0; i < s.count; ++i) {
+      const auto& p = s.points[static_cast<std::size_t>(i)];
+      EXPECT_LT(p.n_PF.z(), 0.5) << "yaw " << yaw << " point " << i << " depth " << p.penetration_m;
+      EXPECT_LT(p.n_PF.x(), -0.9) << "yaw " << yaw << " point " << i;
+    }
+  }
+}
+
 TEST(Vem, GivenASoleTiltedAcrossTheSlopesTopEdgeAndRolledThenItsSetSpansTheSoleNotOneCorner) {
   const double slope = std::atan(0.28 / 4.0);
   for (const double roll : {0.003, 0.01, 0.02}) {

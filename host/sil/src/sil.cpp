@@ -748,9 +748,18 @@ struct Sil::Impl {
         continue;
       }
       if (have_last_sp) {
-        const double step = (pr.setpoints_N - last_sp[ku]).cwiseAbs().maxCoeff();
-        L.max_setpoint_step_N = std::max(L.max_setpoint_step_N, step);
-        if (switched) L.max_switch_setpoint_step_N = std::max(L.max_switch_setpoint_step_N, step);
+        int cable = 0;
+        const double step = (pr.setpoints_N - last_sp[ku]).cwiseAbs().maxCoeff(&cable);
+        if (step > L.max_setpoint_step_N) {
+          L.max_setpoint_step_N = step;
+          L.max_setpoint_step_t_s = now_s();
+          L.max_setpoint_step_reel = 8 * k + cable;
+        }
+        if (switched && step > L.max_switch_setpoint_step_N) {
+          L.max_switch_setpoint_step_N = step;
+          L.max_switch_setpoint_step_t_s = now_s();
+          L.max_switch_setpoint_step_reel = 8 * k + cable;
+        }
       }
       last_sp[ku] = pr.setpoints_N;
     }

@@ -252,6 +252,15 @@ void World::probe_sole_on_box(const Geom& g, const Mat3& R, const Vec3& c, const
       }
       const double depth = hb[k] - sgn * pb[k];  // below the face, along its normal
       if (!over || depth <= 0.0 || depth > 2.0 * half.z()) continue;
+      // The face must be the point's nearest way out of the box: a toe 1 mm into a stair's riser
+      // with the sole 2 cm below the tread is against the riser (box-box reports it), not 2 cm
+      // deep under the tread (that point pushed a foot lifting past a nosing up at 2.6 m/s with
+      // a kilonewton, and dropped it the next cycle).
+      bool nearest = true;
+      for (Eigen::Index a = 0; a < 3; ++a) {
+        if (a != k) nearest = nearest && depth <= hb[a] - std::abs(pb[a]);
+      }
+      if (!nearest) continue;
       if (out.count >= kMaxRawContacts) {
         ++out.dropped;
         continue;

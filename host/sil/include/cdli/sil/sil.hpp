@@ -143,6 +143,10 @@ struct LoopFigures {
   std::uint64_t otd_infeasible_cycles{0};
   double max_setpoint_step_N{0.0};         // largest per-cycle change of any setpoint
   double max_switch_setpoint_step_N{0.0};  // the same, on cycles where a contact class changed
+  double max_setpoint_step_t_s{-1.0};         // when each happened (simulated time), and on which reel
+  double max_switch_setpoint_step_t_s{-1.0};
+  int max_setpoint_step_reel{-1};
+  int max_switch_setpoint_step_reel{-1};
   std::uint64_t class_switches{0};
   // Walk.
   double walk_time_s{0.0};
