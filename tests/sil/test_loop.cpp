@@ -215,6 +215,42 @@ TEST(SilLoop, RigidFloorUnderOnePointOneBodyWeightPenetratesAtMostTwoMillimetres
   EXPECT_LE(sum.loop.max_penetration_m[0], 0.002);
 }
 
+// The soft-mat figure of the simulator issue: the stiffness the foot feels, measured at the plant
+// (the platform's true height against the foot's force), within 5 % of the mat's configured
+// 5000 N/m. Two loads, 100 and 200 N (the mat is 5 cm thick: 2 and 4 cm of it), each ramped in over
+// 0.3 s and held until the platform is still; the stiffness is the difference of the loads over the
+// difference of the heights, so the weight, the contact's onset and the servo's offsets cancel.
+TEST(SilLoop, SoftMatStiffnessAtThePlantIsWithinFivePercentOfItsConfiguredValue) {
+  auto settle_z = [](double load_N, double& v_m_s) {
+    sil::SilConfig cfg;
+    cfg.scene_file = std::string(CDLI_SCENE_DIR) + "/mat.yaml";
+    cfg.duration_s = 0.4 + 0.3 + 1.5 * std::max(kScale, 0.5);
+    cfg.foot_wrench_G[0](2) = -load_N;
+    cfg.foot_wrench_from_s = 0.3;
+    cfg.foot_wrench_ramp_s = 0.3;
+    auto s = make(cfg);
+    EXPECT_TRUE(s);
+    if (!s) return 0.0;
+    s->run();
+    EXPECT_EQ(s->summary().loop.host_state, "ACTIVE") << load_N << " N";
+    // Vertically: the washout carries the loaded platform toward the workspace centre (the
+    // belt), which is horizontal.
+    v_m_s = std::fabs(s->plant().state(0).v_cm.z());
+    return s->plant().state(0).p.z();
+  };
+  double v1 = 0.0, v2 = 0.0;
+  const double z1 = settle_z(100.0, v1);
+  const double z2 = settle_z(200.0, v2);
+  const double k_N_m = 100.0 / (z1 - z2);
+  std::printf(
+      "[ figure   ] soft mat (5000 N/m): %.0f N/m at the plant (%.2f %%), sank %.1f and %.1f mm, still at %.1e/%.1e "
+      "m/s\n",
+      k_N_m, 100.0 * (k_N_m / 5000.0 - 1.0), 1e3 * (0.6 - z1), 1e3 * (0.6 - z2), v1, v2);
+  EXPECT_LT(v1, 1e-3);
+  EXPECT_LT(v2, 1e-3);
+  EXPECT_NEAR(k_N_m, 5000.0, 0.05 * 5000.0);
+}
+
 TEST(SilLoop, RigidFloorWithTheSeedEraReelFeedForwardLosesTheLoadedPlatform) {
   sil::SilConfig cfg = rigid_floor_config(0.2);
   cfg.duration_s = 1.5;  // the seed-era reels lose it at ~1.1 s

@@ -559,6 +559,38 @@ TEST(Walker, ASoleAcrossAConvexKinkRestsOnItsHighestGround) {
   EXPECT_GT(H - top(0.1, 0.0), 0.05 * std::tan(a) - 1e-12);  // the centre's own ground is lower
 }
 
+// GIVEN a stance sole on a stair's tread whose toe has drifted 3 cm over the next riser (the
+// platform carried back slower than the world moves; recorded in the SIL walk) THEN its expected
+// ground is still its tread, not the next step 0.15 m up: the support rule does not lift the
+// loaded plate toward it, and the gait's wrench is applied. The same sole landing (in swing) is
+// planned on the highest ground under it, as before.
+TEST(Walker, AStanceSoleWhoseToeDriftsOverTheNextRiserKeepsItsTreadAsItsGround) {
+  const GaitSource g = file_source();
+  WalkerConfig cfg;
+  cfg.start_ramp_s = 0.0;
+  cfg.transition_s = 0.0;
+  const double riser_x = 0.1 + 0.13 - 0.03;  // the sole's toe (x + 0.13) 3 cm past it
+  auto stairs = [=](double x, double) { return x < riser_x ? 0.15 : 0.30; };
+  Eigen::Isometry3d wfl = Eigen::Isometry3d::Identity();
+  wfl.translation() = Vec3(0.0, 0.0, -kGround);
+  Walker w(cfg, g);
+  std::array<PlatformKinematics, 2> pk{};
+  for (auto& p : pk) p.pose.p = Vec3(0.1, 0.0, kGround + 0.15);
+  int checked = 0;
+  for (int i = 0; i < 1200; ++i) {
+    const double t = i * 1e-3;
+    const WalkerOutput o = w.step(t, pk, wfl, stairs, 1e-3);
+    for (int k = 0; k < 2; ++k) {
+      const FootOutput& f = o.foot[static_cast<std::size_t>(k)];
+      if (!f.stance || f.phase_since_s < 2e-3) continue;
+      EXPECT_NEAR(f.ground_z_G, kGround + 0.15, 1e-9) << t;
+      EXPECT_EQ(f.support, 1.0) << t;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 1000);
+}
+
 namespace {
 // The swing's last desired orientation before each landing of either foot, over `periods`, with
 // the landing's world x.

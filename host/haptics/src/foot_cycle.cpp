@@ -211,8 +211,18 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
     stick_p_G_ += td.head<3>() * dt_s;
     const Vec3 dth = td.tail<3>() * dt_s;
     if (dth.norm() > 0.0) stick_Q_ = Eigen::AngleAxisd(dth.norm(), dth.normalized()).toRotationMatrix() * stick_Q_;
-    // The friction DOFs: constrained by the FOP, not held by admittance.
-    const Mat6 S = o.selection.Pio_G - o.selection.Pi_G;
+    // The friction DOFs: constrained by the FOP, not held by admittance, and of those only the
+    // ones friction holds: the translations across the contact's mean normal and the turn about
+    // it. Along the normal and in tilt the object itself reacts (h_r): a soft mat is rendered in
+    // impedance, so Pio - Pi held its normal too, and the stick spring (anchored where the sole
+    // first touched) added its 4 kN/m to the mat's 5 kN/m (9.1 kN/m measured at the plant).
+    const Vec3 n_G = (st.Q * o.selection.n_mean_PF).normalized();
+    Mat6 P_fric = Mat6::Zero();
+    if (n_G.allFinite()) {
+      P_fric.topLeftCorner<3, 3>() = Mat3::Identity() - n_G * n_G.transpose();
+      P_fric.bottomRightCorner<3, 3>() = n_G * n_G.transpose();
+    }
+    const Mat6 S = P_fric * (o.selection.Pio_G - o.selection.Pi_G) * P_fric;
     Vec6 e;
     e.head<3>() = stick_p_G_ - st.p_G;
     const Eigen::AngleAxisd aa(stick_Q_ * st.Q.transpose());

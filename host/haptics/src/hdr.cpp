@@ -29,7 +29,8 @@ HdrResult render(const Contacts& c, const Material& m, const FopResult& fop, con
     if (b.depth_m > 0.0) {
       // (17) along the normal; the normal part is clamped below so that it never pulls.
       double fI = share * (m.inertia_kg * b.accel_m_s2 + m.damping_N_s_m * b.rate_m_s + m.stiffness_N_m * b.depth_m);
-      const double sigma = std::clamp(-b.rate_m_s / cfg.restitution_blend_m_s, 0.0, 1.0);
+      const double sigma =
+          std::clamp((-b.rate_m_s - cfg.restitution_deadzone_m_s) / cfg.restitution_blend_m_s, 0.0, 1.0);
       double fM = -(1.0 - e2) * share * m.stiffness_N_m * b.depth_m * sigma;
       if (fI + fM < 0.0) {
         // Never pull: the normal force stops at zero (the restitution term takes what is left).

@@ -226,17 +226,26 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     // ground: the highest of the ground under its centre and corners, each less the corner's
     // height below the origin (a tilted sole rests on its lowest corner; a convex kink, the top
     // of a slope, holds the sole up off the centre's ground).
-    auto rest_z = [&](double x, double y, const Mat3& Q, double z_centre) {
+    // below_m: only ground at most this far above the given height counts (the sole's own, in
+    // stance): ground higher than that is a riser the toe is against, not a ground under it.
+    auto rest_z = [&](double x, double y, const Mat3& Q, double z_centre,
+                      double below_m = std::numeric_limits<double>::infinity()) {
       double z = z_centre;
       for (int c = 0; c < 4; ++c) {
         const Vec3 o = Q * corner(c);
         double h = z_centre;
-        if (ground_lab_z(world_from_lab, terrain, x + o.x(), y + o.y(), z_centre + o.z(), h))
+        if (ground_lab_z(world_from_lab, terrain, x + o.x(), y + o.y(), z_centre + o.z(), h) && h - o.z() <= below_m) {
           z = std::max(z, h - o.z());
+        }
       }
       return z;
     };
-    ground = rest_z(pk.pose.p.x(), pk.pose.p.y(), pk.pose.Q, ground);
+    // In stance the sole stays on its tread: a toe that drifts a few cm over the next riser (the
+    // platform carried back slower than the world moves) once raised the expected ground by the
+    // step's 0.15 m, and the support rule pushed the loaded plate up with 390 N.
+    ground = rest_z(pk.pose.p.x(), pk.pose.p.y(), pk.pose.Q, ground,
+                    ph.stance && (!fs.initialised || fs.stance) ? pk.pose.p.z() + cfg_.foothold_step_m
+                                                                : std::numeric_limits<double>::infinity());
     // Landing target in the lab and its ground, the world point predicted at touch-down.
     const Vec3 target_base(
         cfg_.hip_G.x() + 0.5 * gait_.speed_m_s() * gait_.stance_s(foot) + cfg_.landing_offset_m + step_back_G.x(),
@@ -294,16 +303,28 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     // level; `plan_dx` itself while it still does (by keep_margin_m). Searching near the plan, not
     // near the gait's own landing, keeps a foothold from jumping to the next tread mid-swing as
     // the prediction moves.
-    auto foothold = [&](double t_left_s, double plan_dx, double z_guess, double keep_margin_m) {
+    // The ground's height under the sole's centre landing at x + dx (the tread it lands on).
+    auto level_at = [&](double t_left_s, double dx, double z_guess) {
+      const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
+      double h = z_guess;
+      (void)ground_lab_z(world_from_lab, terrain, target_base.x() + shift.x() + dx, target_base.y() + shift.y(),
+                         z_guess, h);
+      return h;
+    };
+    // keep_level: late in the swing the foot is on its way to one tread (its height is planned),
+    // and a switch to the next one then hit its riser: only shifts onto the plan's level count.
+    auto foothold = [&](double t_left_s, double plan_dx, double z_guess, double keep_margin_m, bool keep_level) {
       if (cfg_.foothold_max_shift_m <= 0.0 || !step_under_sole(t_left_s, plan_dx, z_guess, keep_margin_m)) {
         return plan_dx;
       }
+      const double plan_level = level_at(t_left_s, plan_dx, z_guess);
       const double lim = cfg_.foothold_max_shift_m;
       const int n = static_cast<int>(2.0 * lim / 0.02 + 1e-9);
       for (int i = 1; i <= n; ++i) {
         for (int sgn = -1; sgn <= 1; sgn += 2) {
           const double dx = plan_dx + sgn * 0.02 * i;
           if (std::fabs(dx) > lim + 1e-9) continue;
+          if (keep_level && std::fabs(level_at(t_left_s, dx, z_guess) - plan_level) > cfg_.foothold_step_m) continue;
           if (!step_under_sole(t_left_s, dx, z_guess, cfg_.foothold_margin_m)) return dx;
         }
       }
@@ -324,7 +345,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         sw.foothold_dx_m = 0.0;
         sw.foothold_plan_dx_m = 0.0;
         if (remaining >= kMinSwing_s) {
-          sw.foothold_dx_m = foothold(remaining, 0.0, ground, cfg_.foothold_margin_m);
+          sw.foothold_dx_m = foothold(remaining, 0.0, ground, cfg_.foothold_margin_m, false);
           sw.foothold_plan_dx_m = sw.foothold_dx_m;
           target_xy.x() = target_base.x() + sw.foothold_dx_m;
           const double zc = landing_z(remaining, ground);
@@ -345,7 +366,9 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       Swing& sw = fs.swing;
       // The foothold follows the newest prediction of the landing point too, at the height's
       // rate, so that the reference does not jump.
-      sw.foothold_plan_dx_m = foothold(remaining, sw.foothold_plan_dx_m, sw.target.z(), cfg_.foothold_keep_margin_m);
+      const bool keep_level = (t_s - sw.t0_s) > cfg_.foothold_switch_until * (sw.t1_s - sw.t0_s);
+      sw.foothold_plan_dx_m =
+          foothold(remaining, sw.foothold_plan_dx_m, sw.target.z(), cfg_.foothold_keep_margin_m, keep_level);
       const double dx_step = kReplanRate_m_s * dt_s;
       sw.foothold_dx_m += std::clamp(sw.foothold_plan_dx_m - sw.foothold_dx_m, -dx_step, dx_step);
       target_xy.x() = target_base.x() + sw.foothold_dx_m;

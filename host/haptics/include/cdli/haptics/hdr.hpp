@@ -25,6 +25,11 @@ using Penetrations = std::array<Penetration, kMaxContacts>;
 
 struct HdrConfig {
   double restitution_blend_m_s{0.02};
+  // Rebound speeds below this are a held load's jitter, not a rebound: sigma starts above it. A
+  // sole held on a soft mat moves by +-0.01-0.03 m/s of loop noise; with sigma from 0 m/s each
+  // upward jiggle returned 1 % of the foam's force (e = 0.1) and each downward one all of it, so
+  // the sole ratcheted down through the mat (docs/haptics.md).
+  double restitution_deadzone_m_s{0.02};
   // A point at most this far outside the surface touches: the admittance holds the sole at the
   // surface within its tracking error, and a margin point further out is not touching. No
   // friction while no point of the set touches.

@@ -143,7 +143,7 @@ struct LoopFigures {
   std::uint64_t otd_infeasible_cycles{0};
   double max_setpoint_step_N{0.0};         // largest per-cycle change of any setpoint
   double max_switch_setpoint_step_N{0.0};  // the same, on cycles where a contact class changed
-  double max_setpoint_step_t_s{-1.0};         // when each happened (simulated time), and on which reel
+  double max_setpoint_step_t_s{-1.0};      // when each happened (simulated time), and on which reel
   double max_switch_setpoint_step_t_s{-1.0};
   int max_setpoint_step_reel{-1};
   int max_switch_setpoint_step_reel{-1};

@@ -112,6 +112,9 @@ struct WalkerConfig {
   double foothold_margin_m{0.07};
   double foothold_keep_margin_m{0.03};
   double foothold_step_m{0.02};
+  // Until this fraction of the swing a foothold may move to another tread; later only along its
+  // own (the foot's height is on its way to it: a late switch to the next tread hit its riser).
+  double foothold_switch_until{0.3};
 
   // Hip at the centre of the platforms' common workspace, feet on lines +-max(hip half width,
   // half the platforms' minimum centre distance), so the two bounding boxes keep their gap.
