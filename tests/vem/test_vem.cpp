@@ -563,8 +563,8 @@ TEST(Vem, GivenAToeAgainstARiserBelowTheTreadThenItsContactsAreTheRisersNotTheTr
   // the sole probe runs.
   for (const double yaw : {0.03, -0.03}) {
     const double lead_m = 0.13 * std::cos(yaw) + 0.05 * std::abs(std::sin(yaw));
-    const ContactSet s = set_at(shipped("demo.yaml"),
-                                pose(Vec3(23.2 + 0.001 - lead_m, 0.15, 0.45 - 0.02), rpy_rad(0.002, 0.005, yaw)));
+    const ContactSet s =
+        set_at(shipped("demo.yaml"), pose(Vec3(23.2 + 0.001 - lead_m, 0.15, 0.45 - 0.02), rpy_rad(0.002, 0.005, yaw)));
     ASSERT_GE(s.count, 1) << "yaw " << yaw;
     for (int i = 0; i < s.count; ++i) {
       const auto& p = s.points[static_cast<std::size_t>(i)];
