@@ -224,7 +224,7 @@ TEST(SilLoop, SoftMatStiffnessAtThePlantIsWithinFivePercentOfItsConfiguredValue)
   auto settle_z = [](double load_N, double& v_m_s) {
     sil::SilConfig cfg;
     cfg.scene_file = std::string(CDLI_SCENE_DIR) + "/mat.yaml";
-    cfg.duration_s = 0.4 + 0.3 + 1.5 * std::max(kScale, 0.5);
+    cfg.duration_s = 0.4 + 0.3 + 1.5;  // the same hold under the sanitizers: the plate must settle
     cfg.foot_wrench_G[0](2) = -load_N;
     cfg.foot_wrench_from_s = 0.3;
     cfg.foot_wrench_ramp_s = 0.3;
@@ -246,8 +246,9 @@ TEST(SilLoop, SoftMatStiffnessAtThePlantIsWithinFivePercentOfItsConfiguredValue)
       "[ figure   ] soft mat (5000 N/m): %.0f N/m at the plant (%.2f %%), sank %.1f and %.1f mm, still at %.1e/%.1e "
       "m/s\n",
       k_N_m, 100.0 * (k_N_m / 5000.0 - 1.0), 1e3 * (0.6 - z1), 1e3 * (0.6 - z2), v1, v2);
-  EXPECT_LT(v1, 1e-3);
-  EXPECT_LT(v2, 1e-3);
+  // Still: 2 mm/s moves the plate 0.2 mm in the last 0.1 s, 1 % of the 20 mm the loads differ by.
+  EXPECT_LT(v1, 2e-3);
+  EXPECT_LT(v2, 2e-3);
   EXPECT_NEAR(k_N_m, 5000.0, 0.05 * 5000.0);
 }
 
