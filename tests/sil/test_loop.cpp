@@ -340,10 +340,10 @@ TEST(SilLoop, TheWalkHoldsWithTheLinuxBoardsOneKilohertzReels) {
 // machine stays ACTIVE for the 60 s, the avatar advances at the gait's speed (within 10 %) and
 // climbs the 3 stairs, the walker's mean stays within 0.3 m of the workspace centre and every cable
 // within [tau_min, tau_max]. Measured: 0.535 against 0.547 m/s, 3 stairs, mean (0.011, 0.004) m,
-// tensions 55.9-767 N. Under the sanitizers (a Debug build, ~10x slower) the first 15 s: ACTIVE
+// tensions 59.1-714 N. Under the sanitizers (a Debug build, ~15x slower) the first 6 s: ACTIVE
 // and within the limits; the stairs come at 42 s.
 TEST(SilLoop, WalkSixtySecondsOverTheDemoSceneAtTheGaitsSpeedUpTheStairsWithinTheTensionLimits) {
-  const double dur = kScale < 1.0 ? 15.0 : 60.0;
+  const double dur = kScale < 1.0 ? 6.0 : 60.0;  // ASan: 15 s of walk took 210 s of the 25 min budget
   auto s = make(walk_config(dur));
   ASSERT_TRUE(s);
   s->run();
