@@ -299,10 +299,6 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       }
       return false;
     };
-    // The shift nearest to `plan_dx` (2 cm steps, the shorter step first) that puts the sole on one
-    // level; `plan_dx` itself while it still does (by keep_margin_m). Searching near the plan, not
-    // near the gait's own landing, keeps a foothold from jumping to the next tread mid-swing as
-    // the prediction moves.
     // The ground's height under the sole's centre landing at x + dx (the tread it lands on).
     auto level_at = [&](double t_left_s, double dx, double z_guess) {
       const Vec3 shift = R_lab_from_world * (belt_world_ * std::max(t_left_s, 0.0));
@@ -311,6 +307,10 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
                          z_guess, h);
       return h;
     };
+    // The shift nearest to `plan_dx` (2 cm steps, the shorter step first) that puts the sole on one
+    // level; `plan_dx` itself while it still does (by keep_margin_m). Searching near the plan, not
+    // near the gait's own landing, keeps a foothold from jumping to the next tread mid-swing as
+    // the prediction moves.
     // keep_level: late in the swing the foot is on its way to one tread (its height is planned),
     // and a switch to the next one then hit its riser: only shifts onto the plan's level count.
     auto foothold = [&](double t_left_s, double plan_dx, double z_guess, double keep_margin_m, bool keep_level) {
