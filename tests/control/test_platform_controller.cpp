@@ -327,6 +327,7 @@ TEST(PlatformController, SafetyHold_BlendsInWithoutAStepAndHoldsAgainstTheFoot) 
   h_a << 0.0, 0.0, -200.0, 0.0, 0.0, 0.0;
   double t = 0.0;
   Wrench prev = hold_at(pc, pm.home, h_a, 20, t).h_o_cm_G;
+  const double start_z = prev.z();  // the free-space law against the push: -(kp_free + k_h) 200 N
   pc.set_hold(true);
   double worst = 0.0;
   for (int k = 0; k < 40; ++k) {
@@ -336,7 +337,8 @@ TEST(PlatformController, SafetyHold_BlendsInWithoutAStepAndHoldsAgainstTheFoot) 
     prev = o.h_o_cm_G;
   }
   EXPECT_NEAR(prev.z(), 200.0, 1e-6);
-  EXPECT_LT(worst, 0.06 * (std::abs(prev.z()) + 400.0));
+  // A 20-cycle linear blend moves 5 % of the way per cycle; 1 % more for the PD's own change.
+  EXPECT_LT(worst, 0.06 * std::abs(prev.z() - start_z));
 }
 
 TEST(PlatformController, TenThousandCyclesAllocateNothing) {

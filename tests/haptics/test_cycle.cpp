@@ -104,6 +104,54 @@ TEST(Hybrid, ClassSwitchDoesNotMakeTheWrenchJump) {
   EXPECT_LE(hc.integral_pos().cwiseAbs().maxCoeff(), hc.gains().i_pos_max.maxCoeff());
 }
 
+// GIVEN a sole landing: null force with the foot barely pushing (14 N) WHEN on one cycle the
+// selection switches the normal and both tilts to admittance and the floor's impact damping makes
+// h_r jump to 227 N (the SIL walk's heel strike at 0.41 m/s) THEN h_o moves on that cycle only
+// by the integrators' step, and afterwards by at most the transfer's release plus the blend's
+// own progress. Hand computation of what it replaces: the
+// impedance law alone gives h_r + kp (h_r + h_a) = 227 + 1.5 x 213 = 547 N on that cycle, 95 %
+// of it rendered in the blend's first step (a 520 N jump; 186 N on a cable in the SIL).
+TEST(Hybrid, GivenALandingWhoseImpactReactionJumpsOnTheSwitchCycleThenTheOutputDoesNotJump) {
+  HybridController hc;
+  const HybridGains& g = hc.gains();
+  HybridInput in;
+  in.h_a_G(2) = -14.0;
+  double prev = 0.0;
+  for (int k = 0; k < 50; ++k) prev = hc.step(in).h_o_ft_G(2);
+  in.Pi_G.diagonal() << 0, 0, 1, 1, 1, 0;
+  in.h_r_G(2) = 227.0;
+  in.h_r_G(4) = 29.5;
+  in.pose_err_G(2) = 0.0003;
+  const double at_switch = hc.step(in).h_o_ft_G(2);
+  // Only the integrators' own step of this cycle (in the 95 % still impedance, and the PID's).
+  const double integrators = 0.95 * g.ki_wr(2) * 1e-3 * (227.0 - 14.0) + g.ki_pos(2) * 1e-3 * 0.0003;
+  EXPECT_LE(std::abs(at_switch - prev), integrators + 1e-6);
+  prev = at_switch;
+  double worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const double fz = hc.step(in).h_o_ft_G(2);
+    worst = std::max(worst, std::abs(fz - prev));
+    prev = fz;
+  }
+  std::printf("[ figure   ] landing: largest per-cycle change of h_o,z after the switch %.1f N\n", worst);
+  EXPECT_LE(worst, g.xfer_rate_N_s * 1e-3 + 5.0);
+}
+
+// GIVEN every DOF null force (a swing) THEN the force loop's P gain is kp_free; with one DOF in
+// contact it is kp_wr (hand computation of one step from rest, integrator included).
+TEST(Hybrid, InFreeSpaceTheForceLoopUsesItsFreeSpaceGain) {
+  for (const bool free_space : {true, false}) {
+    HybridController hc;
+    const HybridGains& g = hc.gains();
+    HybridInput in;
+    in.h_a_G(0) = 10.0;
+    in.free_space = free_space;
+    const double kp = free_space ? g.kp_free(0) : g.kp_wr(0);
+    EXPECT_NEAR(hc.step(in).h_o_ft_G(0), (kp + g.k_h) * 10.0 + g.ki_wr(0) * 1e-3 * 10.0, 1e-9) << free_space;
+  }
+  EXPECT_GT(HybridGains{}.kp_free(0), HybridGains{}.kp_wr(0));
+}
+
 TEST(Washout, KeepsTheWalkerNearTheCentre) {
   // A walker at 1.0 m/s over the ground (the gait's belt speed is 0.5-0.6 m/s; 1.0 is harder),
   // accelerating over 1 s, 0.55 s steps, alternating stance, on the loaded platform as a belt.

@@ -46,6 +46,34 @@ double delayed_wall(bool with_pc, double* min_energy = nullptr) {
 
 }  // namespace
 
+// GIVEN the foot cycle's passivity caps and a port far in energy deficit WHEN the controller
+// damps a spinning plate THEN one period's damping slows each DOF at most to rest, never through
+// it: b dT / m <= 1 for the plate's mass and inertia left by the half inertia compensation
+// (cdli.yaml: 3 kg, 0.020/0.045/0.055 kg m^2). Explicit oracle: the velocity after the period,
+// v (1 - b dT / m), keeps its sign. The generic cap (2000) in pitch is 44 times the limit.
+TEST(Passivity, TheFootCyclesDamperCannotReverseThePlateInOnePeriod) {
+  const FootCycleConfig cfg;
+  Passivity6 pc(cfg.passivity);
+  const double dt = 1e-3;
+  const std::array<double, 6> m_res{1.5, 1.5, 1.5, 0.010, 0.0225, 0.0275};
+  Vec6 v;
+  v << 1.0, -1.0, 0.5, 3.0, -3.0, 2.0;
+  std::array<bool, 6> active{};
+  active.fill(true);
+  // A force along the velocity (the port delivers energy), then the same again: the deficit is
+  // far beyond what any cap can take in one period.
+  (void)pc.impedance(Wrench(1000.0 * v), v, active, dt);
+  (void)pc.impedance(Wrench(1000.0 * v), v, active, dt);
+  for (int i = 0; i < 6; ++i) {
+    const double b = pc.dof(i).last_alpha();
+    EXPECT_GT(b, 0.0) << i;
+    EXPECT_LE(b * dt / m_res[static_cast<std::size_t>(i)], 1.0) << i;
+    const double v_next = v(i) * (1.0 - b * dt / m_res[static_cast<std::size_t>(i)]);
+    EXPECT_GE(v_next * v(i), 0.0) << i;
+  }
+  EXPECT_GT(PassivityConfig{}.alpha_max_rot * dt / m_res[4], 1.0);  // why the foot cycle sets its own
+}
+
 TEST(Passivity, StopsAnEnergyGeneratingWall) {
   const double impact_speed = std::sqrt(2.0 * (30.0 / 3.0) * 0.02);
   const double without = delayed_wall(false);
@@ -237,7 +265,9 @@ TEST(Passivity, SeriesElementRestoresACollocatedAdmittancePort) {
 }
 
 // §1.4 item 6: the foot lands on a rigid floor while the VEM's contact sets (100 Hz) arrive
-// 10-50 ms late. The foot cycle (static proxy, admittance on the normal) must settle.
+// 10-50 ms late. The foot cycle (static proxy, admittance on the normal) must settle: judged
+// over 3.5-4 s (with 50 ms its slowest mode decays about tenfold a second: 1.5e-3 m/s over
+// 2.5-3 s, 1.5e-4 over 3.5-4, 2e-6 over 5.5-6).
 TEST(Stability, LandingWithVemDelay) {
   const bool quick = std::getenv("CDLI_HAP_QUICK") != nullptr && std::atoi(std::getenv("CDLI_HAP_QUICK")) != 0;
   for (int delay_ms : {10, 20, 30, 40, 50}) {
@@ -250,7 +280,7 @@ TEST(Stability, LandingWithVemDelay) {
     std::deque<std::pair<double, ContactSet>> wire;
     double t_touch = -1.0, peak_pen = 0.0, late_v = 0.0, late_err = 0.0;
     std::uint32_t seq = 0;
-    for (int k = 0; k < 3000; ++k) {
+    for (int k = 0; k < 4000; ++k) {
       const double t = k * dt;
       if (k % 10 == 0) {
         // As the VEM sends them: from its contact margin (10 mm) on, the gap as a negative depth.
@@ -281,7 +311,7 @@ TEST(Stability, LandingWithVemDelay) {
         z += v * dt * 0.1;
       }
       peak_pen = std::max(peak_pen, -z);
-      if (k >= 2500) {
+      if (k >= 3500) {
         late_v = std::max(late_v, std::abs(v));
         late_err = std::max(late_err, std::abs(z));
       }

@@ -574,6 +574,28 @@ TEST(Vem, GivenAToeAgainstARiserBelowTheTreadThenItsContactsAreTheRisersNotTheTr
   }
 }
 
+// GIVEN a sole on the demo's slope-down just past the plateau, its heel a few mm behind the
+// plateau's end and below its level (the pose the SIL walk recorded: the stance foot was pushed
+// along the slope with 200-400 N by that face) WHEN the VEM collides THEN no point carries the
+// plateau's end-face normal: the slope covers that face, so it is a seam, not a surface. ODE
+// tests each object alone and reported it (probed: n = +x at 2.4-5 mm for these poses).
+TEST(Vem, GivenAHeelUnderThePlateausLevelWhereTheSlopeBeginsThenItsHiddenEndFaceIsNoContact) {
+  const double slope = std::atan(0.28 / 4.0);
+  const Scene scene = shipped("demo.yaml");
+  for (const double low : {0.005, 0.01}) {
+    for (const double back : {0.0035, 0.006}) {
+      Eigen::Isometry3d T = pose(Vec3::Zero(), rpy_rad(0.0, slope + 0.005, 0.0));
+      T.translation() = Vec3(13.0 - back, 0.15, 0.28 - low) - T.linear() * Vec3(-0.13, 0.0, 0.0);
+      const ContactSet s = set_at(scene, T);
+      EXPECT_GE(s.count, 3) << "low " << low << " back " << back;
+      for (int i = 0; i < s.count; ++i) {
+        const auto& p = s.points[static_cast<std::size_t>(i)];
+        EXPECT_GT(p.n_PF.z(), 0.99) << "low " << low << " back " << back << " point " << i;
+      }
+    }
+  }
+}
+
 TEST(Vem, GivenASoleTiltedAcrossTheSlopesTopEdgeAndRolledThenItsSetSpansTheSoleNotOneCorner) {
   const double slope = std::atan(0.28 / 4.0);
   for (const double roll : {0.003, 0.01, 0.02}) {

@@ -274,6 +274,9 @@ const FootCycleOutput& FootHaptics::step(double now_s, const ContactSet* new_set
   in.h_a_G = Qo * st.h_a_PF;
   in.Q = st.Q;
   in.dt_s = dt_s;
+  in.contact_depth_m = contacts_.count > 0 ? std::max(0.0, max_pen_m) : 0.0;
+  in.free_space = true;
+  for (const ControlClass c : o.selection.classes) in.free_space = in.free_space && c == ControlClass::kNullForce;
   o.hybrid = hybrid_.step(in);
   Wrench h_ft = o.hybrid.h_o_ft_G;
   if (contacts_.count == 0) {

@@ -20,6 +20,7 @@ void HybridController::reset() {
   blend_t_ = 0.0;
   i_pos_.setZero();
   xfer_.setZero();
+  xfer_imp_.setZero();
   i_wr_.setZero();
   last_u_.setZero();
   release_latch_ = 0.0;
@@ -50,7 +51,8 @@ HybridOutput HybridController::step(const HybridInput& in) {
   auto imp = [&](const Mat6& Pi) {
     const Vec6 e = (I6 - Pi) * (in.h_r_G + in.h_a_G);
     const Vec6 damp = released * g_.release_damping.cwiseProduct((I6 - Pi) * in.twist_err_G);
-    return Vec6(in.h_r_G + engaged * g_.kp_wr.cwiseProduct(e) + i_wr_ + damp);
+    const Vec6& kp = in.free_space ? g_.kp_free : g_.kp_wr;
+    return Vec6(in.h_r_G + engaged * kp.cwiseProduct(e) + i_wr_ + damp + xfer_imp_);
   };
   if (!started_) {
     started_ = true;
@@ -60,19 +62,12 @@ HybridOutput HybridController::step(const HybridInput& in) {
   // A class switch changes entries of Pi by O(1); the platform's rotation moves Pi_G (a G_PF
   // selection seen in G_g) by about its angular step each cycle, which must neither restart the
   // blend nor count as a switch: the target follows it.
-  if ((in.Pi_G - pi_target_).cwiseAbs().maxCoeff() > g_.switch_threshold) {
-    // Bumpless transfer: the controller that takes over a direction starts from the output
-    // that direction had, within its integrator bound.
-    const Mat6 into_adm = in.Pi_G * (I6 - pi_eff_);
-    const Mat6 into_imp = (I6 - in.Pi_G) * pi_eff_;
-    // Into admittance the difference goes to a transfer term that is released at a bounded rate
-    // (not to the PID's integrator, which only unwinds at ki times the pose error): the output is
-    // continuous at the switch and reaches the admittance law within tens of ms, no step above
-    // xfer_rate * dt per cycle.
-    xfer_ += into_adm * (last_u_ - adm(in.Pi_G));
-    i_wr_ += into_imp * (last_u_ - imp(in.Pi_G));
-    i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
-    i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
+  const bool switched = (in.Pi_G - pi_target_).cwiseAbs().maxCoeff() > g_.switch_threshold;
+  Mat6 into_adm = Mat6::Zero();
+  Mat6 into_imp = Mat6::Zero();
+  if (switched) {
+    into_adm = in.Pi_G * (I6 - pi_eff_);
+    into_imp = (I6 - in.Pi_G) * pi_eff_;
     // Directions entering admittance take it at once (the transfer term already keeps the output
     // continuous there): blending them would leave the impedance law rendering the rigid object's
     // stiffness h_r behind the loop delay for blend_s, the impact the switch is there to avoid.
@@ -92,9 +87,33 @@ HybridOutput HybridController::step(const HybridInput& in) {
     pi_eff_ = pi_target_;
   }
   const Mat6& Pi = pi_eff_;
-  for (int j = 0; j < 6; ++j) {
-    const double r = (j < 3 ? g_.xfer_rate_N_s : g_.xfer_rate_Nm_s) * dt;
-    xfer_(j) = std::clamp(0.0, xfer_(j) - r, xfer_(j) + r);
+  if (switched) {
+    // Bumpless transfer: the law that takes over a direction starts from the output that
+    // direction had, each law evaluated on the selection of this cycle (the blend's first step),
+    // so that their mixture is the last output there.
+    // Into admittance the difference goes to a transfer term that is released at a bounded rate
+    // (not to the PID's integrator, which only unwinds at ki times the pose error): the output
+    // reaches the admittance law within tens of ms, no step above xfer_rate * dt per cycle.
+    xfer_ += into_adm * (last_u_ - adm(Pi));
+    // The impedance law keeps these directions while Pi blends; it starts from the last output
+    // too, for a contact that begins at the surface. One found deep (behind a late contact set)
+    // is a reaction that must come through: the share falls from 1 at xfer_depth_full_m to 0 at
+    // xfer_depth_none_m.
+    const double share = std::clamp(
+        (g_.xfer_depth_none_m - in.contact_depth_m) / std::max(g_.xfer_depth_none_m - g_.xfer_depth_full_m, 1e-9), 0.0,
+        1.0);
+    xfer_imp_ += share * (into_adm * (last_u_ - imp(Pi)));
+    // Into impedance the PI's integrator takes over the last output.
+    i_wr_ += into_imp * (last_u_ - imp(in.Pi_G));
+    i_pos_ = i_pos_.cwiseMax(-g_.i_pos_max).cwiseMin(g_.i_pos_max);
+    i_wr_ = i_wr_.cwiseMax(-g_.i_wr_max).cwiseMin(g_.i_wr_max);
+  } else {
+    // The transfer terms are released from the cycle after the switch on.
+    for (int j = 0; j < 6; ++j) {
+      const double r = (j < 3 ? g_.xfer_rate_N_s : g_.xfer_rate_Nm_s) * dt;
+      xfer_(j) = std::clamp(0.0, xfer_(j) - r, xfer_(j) + r);
+      xfer_imp_(j) = std::clamp(0.0, xfer_imp_(j) - r, xfer_imp_(j) + r);
+    }
   }
   // Integrators, bounded, integrating only their own directions.
   i_pos_ += dt * g_.ki_pos.cwiseProduct(Pi * in.pose_err_G);

@@ -54,9 +54,20 @@ double PassivityDof::admittance_damping(double f_h, double v_model, double v_mea
   return alpha_;
 }
 
+namespace {
+PassivityConfig rotational(PassivityConfig c) {
+  c.alpha_max = c.alpha_max_rot;
+  return c;
+}
+}  // namespace
+
 Passivity6::Passivity6(PassivityConfig cfg)
-    : d_{PassivityDof(cfg), PassivityDof(cfg), PassivityDof(cfg),
-         PassivityDof(cfg), PassivityDof(cfg), PassivityDof(cfg)} {}
+    : d_{PassivityDof(cfg),
+         PassivityDof(cfg),
+         PassivityDof(cfg),
+         PassivityDof(rotational(cfg)),
+         PassivityDof(rotational(cfg)),
+         PassivityDof(rotational(cfg))} {}
 
 Wrench Passivity6::impedance(const Wrench& h_o, const Vec6& twist, const std::array<bool, 6>& active, double dt) {
   Wrench out = h_o;

@@ -33,6 +33,8 @@ void set_rotation(dGeomID g, const Mat3& R) {
 }
 
 constexpr int kOdeBuffer = 128;
+// How far past a contact's face the seam test looks for another solid (inside_other).
+constexpr double kSeamProbe_m = 2e-3;
 
 // 2D convex hull (Andrew's monotone chain) of pts[0..n) into hull (indices); returns its size.
 int convex_hull(const std::array<Eigen::Vector2d, kMaxRawContacts>& pts, int n, std::array<int, kMaxRawContacts>& order,
@@ -200,18 +202,48 @@ void World::collide(const FootBox& foot, const Eigen::Isometry3d& world_from_PF,
       const double s = (face - pl[k]) / nl[k];
       if (std::abs(s) <= std::max(cg.depth, 0.0) + 1e-3) pl += s * nl;
       pl = pl.cwiseMax(-half).cwiseMin(half);
+      // A face that another solid covers is a seam inside the scene, not a surface: ODE reports
+      // the plateau's end face to a heel that dips under the plateau's level where the slope
+      // begins, because it tests each object alone. The way out through that face leads into the
+      // slope, so it is no contact (it pushed the stance foot along the slope with 200-400 N).
+      const Vec3 q_G = c + R * pl;
+      if (covered(g, q_G + nG * std::max(cg.depth, 0.0), nG)) continue;
       if (out.count >= kMaxRawContacts) {
         ++out.dropped;
         continue;
       }
       RawContact& rc = out.c[static_cast<std::size_t>(out.count++)];
-      rc.p_G = c + R * pl;
+      rc.p_G = q_G;
       rc.n_G = nG;
       rc.depth_m = cg.depth > 0.0 ? cg.depth : 0.0;
       rc.object_id = g.object_id;
     }
     if (n < 3 && dGeomGetClass(g.g) == dBoxClass) probe_sole_on_box(g, R, c, half, out);
   }
+}
+
+bool World::inside_other(const Geom& self, const Vec3& p) const {
+  for (const Geom& o : geoms_) {
+    if (o.g == self.g) continue;
+    const int cls = dGeomGetClass(o.g);
+    if (cls == dBoxClass && dGeomBoxPointDepth(o.g, p.x(), p.y(), p.z()) > 0.0) return true;
+    if (cls == dPlaneClass && dGeomPlanePointDepth(o.g, p.x(), p.y(), p.z()) > 0.0) return true;
+  }
+  return false;
+}
+
+bool World::covered(const Geom& g, const Vec3& surface_G, const Vec3& n_G) const {
+  const Vec3 out = surface_G + kSeamProbe_m * n_G;
+  if (inside_other(g, out)) return true;
+  // ODE puts a contact on the face's edge where the foot crosses it (a heel under the plateau's
+  // level sits on the line where its end face meets its top, exactly the slope's surface there):
+  // look again a little inward along the face, toward the object's centre.
+  if (!g.bounded) return false;
+  const dReal* pos = dGeomGetPosition(g.g);
+  Vec3 d = Vec3(pos[0], pos[1], pos[2]) - out;
+  d -= n_G * n_G.dot(d);
+  const double len = d.norm();
+  return len > 1e-9 && inside_other(g, out + d * (std::min(kSeamProbe_m, len) / len));
 }
 
 // ODE's box-box test gives one point for an edge-edge contact: a sole tilted between the two
@@ -261,6 +293,7 @@ void World::probe_sole_on_box(const Geom& g, const Mat3& R, const Vec3& c, const
         if (a != k) nearest = nearest && depth <= hb[a] - std::abs(pb[a]);
       }
       if (!nearest) continue;
+      if (covered(g, p_G + n_face_G * depth, n_face_G)) continue;
       if (out.count >= kMaxRawContacts) {
         ++out.dropped;
         continue;

@@ -94,7 +94,10 @@ struct LimitsConfig {
   // 0.045 kg m^2 in pitch: 2e3 N m/rad would be a 210 rad/s wall, unstable behind the loop's
   // few milliseconds; 300 is 80 rad/s.
   double wall_stiffness_Nm_rad{300.0};
-  double max_speed_m_s{2.0};
+  // Above the gait's swing (the real gait's 0.44 m in 84 % of a 0.43 s swing peaks at 2.3 m/s in
+  // the lab; at 2 m/s the limit's damping braked every swing with up to 90 N) and below the
+  // reels' 3.1 m/s of cable, the firmware's over-speed fault.
+  double max_speed_m_s{2.5};
   double speed_damping_N_s_m{500.0};  // on the speed above the limit
   double max_ang_speed_rad_s{8.0};
   double ang_speed_damping_Nm_s_rad{10.0};
@@ -161,7 +164,7 @@ struct PlatformControllerConfig {
   // tension_control.cpp): the loop closes through them and through the DKP's estimate. Per axis
   // that is 600 / 3 kg = 200 rad/s, and 3 / 0.020 kg m^2 = 150 rad/s about x (0.045 and 0.055
   // about y and z). With 15 N m s/rad (750 rad/s) every controlled stop of a still platform
-  // diverged within 0.1 s and latched the reels' cut detectors
+  // diverged within 0.1 s and latched the reels' cut detectors (30 still does)
   // (SilLoop.AControlledStopOfAStillPlatformHoldsAndDisarmsWithoutAReelFault).
   double hold_kp_N_m{3.0e4};
   double hold_kd_N_s_m{600.0};

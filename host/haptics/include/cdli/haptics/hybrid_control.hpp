@@ -37,10 +37,16 @@ struct HybridGains {
   Vec6 kd_pos{(Vec6() << 200.0, 200.0, 200.0, 5.0, 5.0, 5.0).finished()};
   Vec6 ki_pos{(Vec6() << 1.2e5, 1.2e5, 1.2e5, 8.0e3, 8.0e3, 8.0e3).finished()};
   Vec6 i_pos_max{(Vec6() << 600.0, 600.0, 1500.0, 150.0, 150.0, 150.0).finished()};  // N, N·m
-  // G_ch, impedance: dimensionless proportional gain, integral gain 1/s.
-  Vec6 kp_wr{(Vec6() << 1.0, 1.0, 1.0, 1.0, 1.0, 1.0).finished()};
+  // G_ch, impedance: dimensionless proportional gain (below), integral gain 1/s.
   Vec6 ki_wr{(Vec6() << 20.0, 20.0, 20.0, 20.0, 20.0, 20.0).finished()};
   Vec6 i_wr_max{(Vec6() << 400.0, 400.0, 800.0, 80.0, 80.0, 80.0).finished()};  // N, N·m
+  // The force loop's P gain: 1 in contact; in free space (every DOF null force: the swing) 2.5 on
+  // the forces. The swing foot drags the plate's uncompensated 1.5 kg: the null-force loop
+  // divides that mass by about 1 + kp, and the swing's 20-30 m/s^2 were felt as 30-33 N RMS with
+  // kp 1 (the target is 20; 15-18 N with 2.5). In contact the loop closes through the object
+  // too (docs/haptics.md).
+  Vec6 kp_wr{(Vec6() << 1.0, 1.0, 1.0, 1.0, 1.0, 1.0).finished()};
+  Vec6 kp_free{(Vec6() << 2.5, 2.5, 2.5, 1.0, 1.0, 1.0).finished()};
   // What holds the foot's load in the admittance directions. The seed puts the penetration wrench
   // h_p there: at rest it equals the foot's push, but it does so through a loop of the object's
   // stiffness (a rigid floor's 1e5 N/m, 500 N s/m on the plate's 1.5 kg is a 260 rad/s spring and
@@ -53,8 +59,10 @@ struct HybridGains {
   double blend_s{0.02};              // class-switch blend
   bool blend_into_admittance{true};  // false: directions entering admittance switch at once
   double switch_threshold{0.2};      // change of an entry of Pi_G that is a class switch
-  double xfer_rate_N_s{2.0e4};       // release rate of the bumpless-transfer term, forces
+  double xfer_rate_N_s{1.0e4};       // release rate of the bumpless-transfer terms, forces
   double xfer_rate_Nm_s{2.0e3};      // and moments
+  double xfer_depth_full_m{0.002};   // the impedance law's transfer: whole for a contact found
+  double xfer_depth_none_m{0.005};   // at most this deep, none from this depth on
   double release_N{10.0};            // foot force under which the foot has let go (F/T noise 0.5 N)
   double release_tau_s{0.02};        // the wrench integrators bleed off with this once released
   Vec6 release_damping{(Vec6() << 250.0, 250.0, 250.0, 5.0, 5.0, 5.0).finished()};  // N·s/m, N·m·s/rad
@@ -71,8 +79,10 @@ struct HybridInput {
   Wrench h_p_G{Wrench::Zero()};
   Wrench h_r_G{Wrench::Zero()};
   Wrench h_a_G{Wrench::Zero()};
-  Mat3 Q{Mat3::Identity()};  // G_PF -> G_g
-  double dt_s{1e-3};         // the measured period
+  Mat3 Q{Mat3::Identity()};     // G_PF -> G_g
+  double dt_s{1e-3};            // the measured period
+  bool free_space{false};       // every DOF null force: the swing's force loop (kp_free)
+  double contact_depth_m{0.0};  // the contact set's deepest penetration (>= 0)
 };
 
 struct HybridOutput {
@@ -104,6 +114,7 @@ class HybridController {
   Mat6 pi_eff_{Mat6::Zero()};
   double blend_t_{0.0};
   Vec6 xfer_{Vec6::Zero()};
+  Vec6 xfer_imp_{Vec6::Zero()};  // the impedance law's own, in directions blending into admittance
   Vec6 i_pos_{Vec6::Zero()};
   Vec6 i_wr_{Vec6::Zero()};
   Wrench last_u_{Wrench::Zero()};  // last output without the anti-stick term

@@ -27,10 +27,11 @@
 namespace cdli::haptics {
 
 struct PassivityConfig {
-  double alpha_max{2000.0};  // N·s/m (or N·m·s/rad): the damping cap
-  double beta_max{0.05};     // m/(N·s): the series cap
-  double v2_floor{1e-6};     // (m/s)^2: below, no damping is injected (noise)
-  double f2_floor{1e-2};     // N^2
+  double alpha_max{2000.0};      // N·s/m: the damping cap (Passivity6: the forces')
+  double alpha_max_rot{2000.0};  // N·m·s/rad: Passivity6's cap on the moments
+  double beta_max{0.05};         // m/(N·s): the series cap
+  double v2_floor{1e-6};         // (m/s)^2: below, no damping is injected (noise)
+  double f2_floor{1e-2};         // N^2
 };
 
 class PassivityDof {

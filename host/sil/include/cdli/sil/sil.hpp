@@ -142,8 +142,14 @@ struct LoopFigures {
   std::uint64_t otd_scaled_cycles{0};
   std::uint64_t otd_infeasible_cycles{0};
   double max_setpoint_step_N{0.0};         // largest per-cycle change of any setpoint
-  double max_switch_setpoint_step_N{0.0};  // the same, on cycles where a contact class changed
-  double max_setpoint_step_t_s{-1.0};      // when each happened (simulated time), and on which reel
+  double max_switch_setpoint_step_N{0.0};  // the same, on a platform's cycles where its contact class changed
+  // The same over the switch's cycle and the 20 after it (the class-switch blend, blend_s): a
+  // transition that only moved its step to the next cycle shows here. It also holds the impact's
+  // own rendering (a landing switches on its first contact).
+  double max_switch_window_step_N{0.0};
+  double max_switch_window_step_t_s{-1.0};
+  int max_switch_window_step_reel{-1};
+  double max_setpoint_step_t_s{-1.0};  // when each happened (simulated time), and on which reel
   double max_switch_setpoint_step_t_s{-1.0};
   int max_setpoint_step_reel{-1};
   int max_switch_setpoint_step_reel{-1};

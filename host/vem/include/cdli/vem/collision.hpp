@@ -67,6 +67,11 @@ class World {
     std::array<double, 6> aabb{};  // minx, maxx, miny, maxy, minz, maxz
   };
   void probe_sole_on_box(const Geom& g, const Mat3& R, const Vec3& c, const Vec3& half, RawContacts& out) const;
+  // True where p lies inside a solid other than `self` (a box or below the floor).
+  [[nodiscard]] bool inside_other(const Geom& self, const Vec3& p) const;
+  // True where the face of g through surface_G with outward normal n_G is covered by another
+  // solid just outside it: a seam between objects, not a surface.
+  [[nodiscard]] bool covered(const Geom& g, const Vec3& surface_G, const Vec3& n_G) const;
   Scene scene_;  // owns the mesh arrays ODE reads
   std::vector<Geom> geoms_;
   std::vector<dxTriMeshData*> meshes_;
