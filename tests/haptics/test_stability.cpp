@@ -50,7 +50,7 @@ double delayed_wall(bool with_pc, double* min_energy = nullptr) {
 // damps a spinning plate THEN one period's damping slows each DOF at most to rest, never through
 // it: b dT / m <= 1 for the plate's mass and inertia left by the half inertia compensation
 // (cdli.yaml: 3 kg, 0.020/0.045/0.055 kg m^2). Explicit oracle: the velocity after the period,
-// v (1 - b dT / m), keeps its sign. The generic cap (2000) in pitch is 44 times the limit.
+// v (1 - b dT / m), keeps its sign. The generic cap (2000) in pitch is 89 times the limit.
 TEST(Passivity, TheFootCyclesDamperCannotReverseThePlateInOnePeriod) {
   const FootCycleConfig cfg;
   Passivity6 pc(cfg.passivity);

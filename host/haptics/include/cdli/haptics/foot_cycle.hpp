@@ -38,7 +38,7 @@ struct FootCycleConfig {
   // The damper is applied for one period on a plate behind the loop's ~3 ms, so its cap is the
   // plate's: a damping b changes the velocity by b dT / m in a period and reverses it beyond
   // b dT / m = 1 (m 1.5 kg left by the inertia compensation, 0.010-0.028 kg m^2 in rotation).
-  // With the generic 2000 in pitch (80 times the limit) the observer's bursts threw a lifted
+  // With the generic 2000 in pitch (89 times the limit) the observer's bursts threw a lifted
   // sole +55, +12, -22, +15 N m in successive cycles (a 390 N cable step). 500 N s/m and
   // 10 N m s/rad: b dT / m = 0.33 and 0.36-1.0.
   PassivityConfig passivity{500.0, 10.0, 0.05, 1e-6, 1e-2};
