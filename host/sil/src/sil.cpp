@@ -145,7 +145,6 @@ struct Sil::Impl {
   mech::Vec3 avatar0{mech::Vec3::Zero()};
   std::array<mech::Tensions, 2> last_sp{};
   std::array<haptics::ClassVector, 2> last_classes{};
-  std::array<bool, 2> switched_now{};
   std::array<int, 2> since_switch{1000000, 1000000};  // cycles since the platform's last class switch
   bool have_last_sp{false};
   bool walk_still_active{true};  // walking and the host has not left ACTIVE since
@@ -686,9 +685,8 @@ struct Sil::Impl {
       if (po.tau_fresh) L.min_otd_margin_N = std::min(L.min_otd_margin_N, po.otd_margin_N);
       if ((po.flags & control::kFlagOtdScaled) != 0U) ++L.otd_scaled_cycles;
       if ((po.flags & control::kFlagOtdInfeasible) != 0U) ++L.otd_infeasible_cycles;
-      switched_now[ku] = po.classes != last_classes[ku];
-      switched = switched || switched_now[ku];
-      since_switch[ku] = switched_now[ku] ? 0 : std::min(since_switch[ku] + 1, 1000000);
+      since_switch[ku] = po.classes != last_classes[ku] ? 0 : std::min(since_switch[ku] + 1, 1000000);
+      switched = switched || since_switch[ku] == 0;
       last_classes[ku] = po.classes;
       // Wrench tracking: what the OTD asked of the cables against what they give (truth).
       const mech::Wrench e = po.h_used_cm_G - plant->cable_wrench_cm(k);
@@ -761,7 +759,7 @@ struct Sil::Impl {
           L.max_setpoint_step_t_s = now_s();
           L.max_setpoint_step_reel = 8 * k + cable;
         }
-        if (switched_now[ku] && step > L.max_switch_setpoint_step_N) {
+        if (since_switch[ku] == 0 && step > L.max_switch_setpoint_step_N) {
           L.max_switch_setpoint_step_N = step;
           L.max_switch_setpoint_step_t_s = now_s();
           L.max_switch_setpoint_step_reel = 8 * k + cable;
