@@ -107,6 +107,9 @@ struct PerfectRig {
   TerrainHeight terrain;
   double t{0.0};
   double dt{1e-3};
+  // The share of the belt's speed at which a stance foot is carried back (1: it stays on its
+  // spot in the world; less: it drifts forward toward the next riser, as the SIL's does).
+  double carry{1.0};
 
   PerfectRig(GaitSource g, WalkerConfig cfg, TerrainHeight th)
       : gait(g), walker(cfg, std::move(g)), v(gait.speed_m_s()), terrain(std::move(th)) {
@@ -124,9 +127,9 @@ struct PerfectRig {
     for (std::size_t k = 0; k < 2; ++k) {
       PlatformKinematics& p = pk[k];
       if (o.foot[k].stance) {
-        p.pose.p.x() -= v * dt;
+        p.pose.p.x() -= carry * v * dt;
         p.pose.p.z() = o.foot[k].ground_z_G;
-        p.v_G = Vec3(-v, 0.0, 0.0);
+        p.v_G = Vec3(-carry * v, 0.0, 0.0);
         p.w_G.setZero();
       } else {
         p.pose = o.foot[k].desired;
@@ -444,6 +447,70 @@ TEST(Walker, SwingClimbsAStairOf15cm) {
   EXPECT_NEAR(landings[1][1], kGround + rise, 1e-3);
   EXPECT_NEAR(landings[0].back(), kGround + rise, 1e-3);  // and the left follows
   EXPECT_GE(worst_clear, -1e-6);
+}
+
+// GIVEN the demo's stairs and stance feet that drift toward the next riser (carried back at 97 %
+// of the belt's speed, so that a toe lifts off a few cm from the riser) WHEN the walker climbs
+// THEN the planned sole never comes within 1 cm of a riser below its top: the swing is held back
+// until it has risen; the same walk without the plan (riser_margin_m < 0) does (the oracle that
+// the drift does bring the toes to the risers).
+TEST(Walker, GivenAToeLiftingOffNearARiserThenTheSwingClearsTheNosingBeforeAdvancing) {
+  auto stair = [](double x, double) { return 0.15 * std::clamp(std::floor(x / 0.6), 0.0, 40.0); };
+  auto near_misses = [&](const WalkerConfig& cfg, double& worst_gap_m, double& peak_acc) {
+    PerfectRig rig(file_source(), cfg, stair);
+    rig.carry = 0.97;
+    int n_bad = 0;
+    worst_gap_m = 1e9;
+    peak_acc = 0.0;
+    std::array<Vec3, 2> v_prev{};
+    std::array<bool, 2> was_swing{false, false};
+    std::array<double, 2> toe0{};
+    const int n = static_cast<int>(std::lround(8.0 / rig.dt));
+    for (int i = 0; i < n; ++i) {
+      const WalkerOutput o = rig.step();
+      for (std::size_t k = 0; k < 2; ++k) {
+        const bool sw = !o.foot[k].stance;
+        const double xw = rig.pk[k].pose.p.x() + rig.wfl.translation().x();
+        if (sw && was_swing[k]) {
+          peak_acc = std::max(peak_acc, (o.foot[k].v_desired_G - v_prev[k]).head<2>().norm() / rig.dt);
+        }
+        if (sw && !was_swing[k]) toe0[k] = xw + 0.13;
+        v_prev[k] = o.foot[k].v_desired_G;
+        was_swing[k] = sw;
+        if (!sw) continue;
+        // The sole in the world (the lab floor is at kGround) and the ground ahead of where its
+        // toe lifted off, up to 1 cm beyond the toe: any of it above the sole is a riser the toe
+        // is at or under.
+        const double z_sole = rig.pk[k].pose.p.z() - kGround;
+        for (int j = 0; j <= 10; ++j) {
+          const double x = xw + 0.13 - 0.09 + 0.01 * j;
+          if (x > toe0[k] && stair(x, 0.0) > z_sole + 1e-9) {
+            ++n_bad;
+            worst_gap_m = std::min(worst_gap_m, x - (xw + 0.13));
+            break;
+          }
+        }
+      }
+    }
+    return n_bad;
+  };
+  WalkerConfig planned;
+  WalkerConfig unplanned;
+  unplanned.riser_margin_m = -1.0;
+  double gap_p = 0.0;
+  double gap_u = 0.0;
+  double acc_p = 0.0;
+  double acc_u = 0.0;
+  const int bad_p = near_misses(planned, gap_p, acc_p);
+  const int bad_u = near_misses(unplanned, gap_u, acc_u);
+  EXPECT_GT(bad_u, 0);
+  EXPECT_EQ(bad_p, 0);
+  // The hold adds at most its own peak, 3.1 x 1.5 x v / 0.15 s (walker.cpp), to the swing's.
+  EXPECT_LE(acc_p, acc_u + 3.1 * 1.5 * file_source().speed_m_s() / 0.15 + 1e-6);
+  std::printf(
+      "[ figure   ] toe within 1 cm of a riser below its top: %d ms without the plan (nearest %.3f m "
+      "past the toe), %d with; peak swing acceleration %.1f vs %.1f m/s^2\n",
+      bad_u, gap_u, bad_p, acc_p, acc_u);
 }
 
 TEST(Walker, StanceWrenchIsTheGaitWrenchRotatedByThePlatform) {

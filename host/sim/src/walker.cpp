@@ -53,6 +53,12 @@ constexpr double kBeltFilter_s = 0.1;
 // The swing starts at the platform's lift-off velocity v0 (carried by the belt), so the leg's
 // damping does not kick it: v0 t exp(-t / tau) is added, zero at both ends, 1 cm at most.
 constexpr double kLiftOffTau_s = 0.05;
+// A swing held back for a riser moves back in the lab at up to this times the world's speed
+// toward it (the bump's mean is 0.53 of its peak: the toe then nears the riser at a fifth of it).
+constexpr double kHoldGain = 1.5;
+// Over 0.15 s the bump's acceleration peaks at 3.1 kHoldGain v / kHold_s: 17 m/s^2 at the real
+// gait's 0.55 m/s, inside the walker's 20 m/s^2 design box.
+constexpr double kHold_s = 0.15;
 
 }  // namespace
 
@@ -119,9 +125,10 @@ void Walker::swing_reference(const Swing& sw, double rise_end, double descend_st
                              Vec3& w_d) {
   const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
   const double s = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
-  const double sh = (s - kAdvanceStart) / (kAdvanceEnd - kAdvanceStart);
+  const double a0 = std::clamp(sw.advance_start, 0.0, kAdvanceEnd - 0.1);
+  const double sh = (s - a0) / (kAdvanceEnd - a0);
   const double a = mj(sh);
-  const double a_d = mj_d(sh) / ((kAdvanceEnd - kAdvanceStart) * T);
+  const double a_d = mj_d(sh) / ((kAdvanceEnd - a0) * T);
   const Vec3 d = sw.target - sw.start.p;
   p_d.p.head<2>() = sw.start.p.head<2>() + a * d.head<2>();
   v_d.head<2>() = a_d * d.head<2>();
@@ -142,10 +149,101 @@ void Walker::swing_reference(const Swing& sw, double rise_end, double descend_st
   const double e = std::exp(-tl / kLiftOffTau_s);
   p_d.p += sw.v0 * tl * e;
   v_d += sw.v0 * (1.0 - tl / kLiftOffTau_s) * e;
+  if (sw.hold_s > 0.0) {
+    // Held back for a riser: over hold_s the foot moves back in the lab with the bump
+    // hold_v 16 u^2 (1 - u)^2 (zero velocity and slope at both ends), against the world coming
+    // toward it; the advance makes up that distance, hold_v hold_s 16 / 30.
+    const double u = std::min(tl / sw.hold_s, 1.0);
+    const double bump = 16.0 * u * u * (1.0 - u) * (1.0 - u);
+    const double area = 16.0 * u * u * u * (1.0 / 3.0 - u * (0.5 - 0.2 * u));
+    const Vec3 total = sw.hold_v * (sw.hold_s * 16.0 / 30.0);
+    p_d.p += sw.hold_v * (sw.hold_s * area) - a * total;
+    v_d += sw.hold_v * bump - a_d * total;
+  }
   // Orientation: from the lift-off one to the landing one, Q = Q0 exp(a w), world rate Q0 w a_d.
   const Vec3 rv = mech::rotvec_log(sw.start.Q.transpose() * sw.target_Q);
   p_d.Q = sw.start.Q * mech::rotvec_exp(a * rv);
   w_d = sw.start.Q * rv * a_d;
+}
+
+double Walker::riser_clearance(const Swing& sw, const mech::Aabb& sole, const Vec3& belt_lab, double t_s,
+                               double advance_start, bool hold) const {
+  constexpr int kSamples = 24;
+  double worst = std::numeric_limits<double>::infinity();
+  if (sw.profile_n < 2) return worst;
+  const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
+  const double s_end = cfg_.swing_descend_start;  // from there on the sole goes down to its tread
+  const double s_now = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
+  if (s_now >= s_end) return worst;
+  Swing cand = sw;
+  cand.advance_start = advance_start;
+  cand.hold_s = hold ? kHold_s : 0.0;
+  cand.hold_v = Vec3(-kHoldGain * belt_lab.x(), -kHoldGain * belt_lab.y(), 0.0);
+  const double riser_z = sw.lift_ground_z + cfg_.foothold_step_m;
+  // The profile is in the lab of its sampling time; a world point is belt_lab dt further on
+  // (along x as the avatar walks, along z as the washout takes it up the stairs).
+  auto toe_at = [&](double t, Pose& p_d) {
+    Vec3 v_d;
+    Vec3 w_d;
+    swing_reference(cand, cfg_.swing_rise_end, cfg_.swing_descend_start, t, p_d, v_d, w_d);
+    return p_d.p.x() + sole.hi.x() + belt_lab.x() * (t - sw.profile_t_s);
+  };
+  Pose p_d;
+  const double toe_now = toe_at(sw.t0_s + T * s_now, p_d);
+  for (int j = 1; j <= kSamples; ++j) {
+    const double t = sw.t0_s + T * (s_now + (s_end - s_now) * j / kSamples);
+    const double toe = toe_at(t, p_d);
+    const double heel = toe - (sole.hi.x() - sole.lo.x());
+    const int i0 = std::max(0, static_cast<int>(std::floor((heel - sw.profile_x0_m) / sw.profile_dx_m)));
+    const int i1 =
+        std::min(sw.profile_n - 1,
+                 static_cast<int>(std::ceil((toe + cfg_.riser_margin_m - sw.profile_x0_m) / sw.profile_dx_m)) + 1);
+    const double z_sole = p_d.p.z() + sole.lo.z() + belt_lab.z() * (t - sw.profile_t_s);
+    for (int i = i0; i <= i1; ++i) {
+      const double h = sw.profile_z[static_cast<std::size_t>(i)];
+      if (!(h > riser_z)) continue;
+      // The riser is between this sample and the one before it: at the earlier one, to be safe.
+      // One the toe is already nearer than twice the margin keeps half that distance; one
+      // behind the toe at lift-off is the sampling's, not a riser on the way.
+      const double x_r = sw.profile_x0_m + sw.profile_dx_m * (i - 1);
+      if (x_r <= toe_now) continue;
+      if (x_r > toe + std::min(cfg_.riser_margin_m, 0.5 * (x_r - toe_now))) continue;
+      worst = std::min(worst, z_sole - h - cfg_.riser_clearance_m);
+    }
+  }
+  return worst;
+}
+
+void Walker::plan_advance(Swing& sw, const mech::Aabb& sole, const Vec3& belt_lab, double t_s) const {
+  const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
+  const double s_now = (t_s - sw.t0_s) / T;
+  // Only at lift-off: a later change of the hold would move the reference.
+  if (cfg_.riser_margin_m < 0.0 || sw.profile_n < 2 || s_now > 1e-9) return;
+  constexpr double kStep = 0.01;
+  const double first = std::max(kAdvanceStart, s_now);
+  const int n = std::max(0, static_cast<int>((cfg_.swing_rise_end - first) / kStep + 1e-9));
+  double best = first;
+  bool best_hold = false;
+  double best_margin = -std::numeric_limits<double>::infinity();
+  // First as planned, then held back with the advance put off further and further.
+  for (int c = 0; c <= n + 1; ++c) {
+    const bool hold = c > 0;
+    const double a0 = first + kStep * std::max(c - 1, 0);
+    const double m = riser_clearance(sw, sole, belt_lab, t_s, a0, hold);
+    if (m >= 0.0) {
+      best = a0;
+      best_hold = hold;
+      break;
+    }
+    if (m > best_margin + 1e-9) {  // none clears: the one that comes nearest
+      best_margin = m;
+      best = a0;
+      best_hold = hold;
+    }
+  }
+  sw.advance_start = best;
+  sw.hold_s = best_hold ? kHold_s : 0.0;
+  sw.hold_v = Vec3(-kHoldGain * belt_lab.x(), -kHoldGain * belt_lab.y(), 0.0);
 }
 
 WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& platforms,
@@ -357,6 +455,32 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         }
         sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + (remaining >= kMinSwing_s ? cfg_.clearance_m : 0.0);
         sw.valid = true;
+        // The ground along the foot's line, from behind the heel to beyond the farthest toe the
+        // swing can reach in the world (a foothold's shift and the belt's advance over the swing).
+        sw.advance_start = kAdvanceStart;
+        sw.hold_s = 0.0;
+        sw.lift_ground_z = ground;
+        sw.profile_n = 0;
+        sw.profile_t_s = t_s;
+        if (remaining >= kMinSwing_s && cfg_.riser_margin_m >= 0.0) {
+          const double reach = std::fabs((R_lab_from_world * belt_world_).x()) * remaining;
+          sw.profile_x0_m = std::min(sw.start.p.x(), sw.target.x()) + sole.lo.x() - 0.05;
+          const double x1 = std::max(sw.start.p.x(), sw.target.x()) + cfg_.foothold_max_shift_m + sole.hi.x() +
+                            cfg_.riser_margin_m + reach + 0.05;
+          const int n =
+              std::clamp(static_cast<int>(std::ceil((x1 - sw.profile_x0_m) / 0.01)) + 1, 2, Swing::kProfileMax);
+          sw.profile_dx_m = (x1 - sw.profile_x0_m) / (n - 1);
+          for (int i = 0; i < n; ++i) {
+            double h = -std::numeric_limits<double>::infinity();
+            if (!ground_lab_z(world_from_lab, terrain, sw.profile_x0_m + sw.profile_dx_m * i, sw.start.p.y(),
+                              sw.start.p.z(), h)) {
+              h = -std::numeric_limits<double>::infinity();  // no ground: no riser there
+            }
+            sw.profile_z[static_cast<std::size_t>(i)] = h;
+          }
+          sw.profile_n = n;
+          plan_advance(sw, sole, R_lab_from_world * belt_world_, t_s);
+        }
       }
     }
     // Re-plan the landing height with the newest terrain during the first half of the swing.
@@ -377,6 +501,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       const double step = kReplanRate_m_s * dt_s;
       sw.target.z() += std::clamp(z_new - sw.target.z(), -step, step);
       sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + cfg_.clearance_m;
+      plan_advance(sw, sole, R_lab_from_world * belt_world_, t_s);
     }
     // The landing tilt follows the newest prediction of the landing point for most of the swing
     // (at lift-off the point is a belt's prediction 0.4 s ahead, and a slope's foot is a seam),

@@ -115,6 +115,16 @@ struct WalkerConfig {
   // Until this fraction of the swing a foothold may move to another tread; later only along its
   // own (the foot's height is on its way to it: a late switch to the next tread hit its riser).
   double foothold_switch_until{0.3};
+  // Risers on the way: a person lifts the toe over a stair's nosing before carrying it forward.
+  // At lift-off (and while the foot has not begun to advance) the swing's advance start is put
+  // off, in steps of 1 % of the swing up to its rise's end, until the planned sole keeps
+  // riser_clearance_m above every ground higher than the lift-off's (by foothold_step_m) that is
+  // under it or within riser_margin_m ahead of its toe. The margins cover the leg's tracking lag
+  // in the fast stair rise (the sole 10 mm under its reference at 3 m/s, 2 mm behind it): without
+  // them a toe brushed the nosing for 5 ms at 0.5 m/s (a 500 N reaction, a 700 N cable step).
+  // riser_margin_m < 0: off (the advance starts at 8 %).
+  double riser_margin_m{0.03};
+  double riser_clearance_m{0.03};
 
   // Hip at the centre of the platforms' common workspace, feet on lines +-max(hip half width,
   // half the platforms' minimum centre distance), so the two bounding boxes keep their gap.
@@ -175,8 +185,20 @@ class Walker {
     mech::Mat3 target_Q{mech::Mat3::Identity()};  // the landing orientation (flat on the terrain)
     mech::Vec3 v0{mech::Vec3::Zero()};            // platform velocity at lift-off
     double apex_z{0.0};
-    double foothold_dx_m{0.0};       // the landing's shift along x onto one level (cfg foothold_*)
-    double foothold_plan_dx_m{0.0};  // the shift chosen; foothold_dx_m moves toward it at a bounded rate
+    double foothold_dx_m{0.0};              // the landing's shift along x onto one level (cfg foothold_*)
+    double foothold_plan_dx_m{0.0};         // the shift chosen; foothold_dx_m moves toward it at a bounded rate
+    double advance_start{0.08};             // fraction of the swing where the advance begins (risers)
+    double hold_s{0.0};                     // > 0: held back over this time (a riser), see swing_reference
+    mech::Vec3 hold_v{mech::Vec3::Zero()};  // the hold's peak lab velocity
+    double lift_ground_z{0.0};              // the ground under the sole at lift-off (lab)
+    // The ground along the foot's line at lift-off (lab x at that time, 1 cm apart): where the
+    // risers are, so that the advance plan needs no terrain query per cycle.
+    static constexpr int kProfileMax = 160;
+    std::array<double, kProfileMax> profile_z{};
+    int profile_n{0};
+    double profile_x0_m{0.0};
+    double profile_dx_m{0.01};
+    double profile_t_s{0.0};
   };
   struct FootState {
     bool initialised{false};
@@ -192,6 +214,12 @@ class Walker {
                            double z_guess, double& z_out);
   static void swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, mech::Pose& p_d,
                               mech::Vec3& v_d, mech::Vec3& w_d);
+  // The least margin (m) by which the planned sole clears the risers of sw's profile from t_s on
+  // with the advance starting at `advance_start`; +inf when no riser is near it.
+  double riser_clearance(const Swing& sw, const mech::Aabb& sole, const mech::Vec3& belt_lab, double t_s,
+                         double advance_start, bool hold) const;
+  // The earliest advance start (from now, 1 % steps up to the rise's end) that clears them.
+  void plan_advance(Swing& sw, const mech::Aabb& sole, const mech::Vec3& belt_lab, double t_s) const;
 
   WalkerConfig cfg_;
   GaitSource gait_;
