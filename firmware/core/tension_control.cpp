@@ -60,19 +60,24 @@ constexpr float kLoopDelay_periods = 1.0F;  // hold (1/2) + sample age (up to 1/
 constexpr float kIntegralRatio = 160.0F;    // see above: passivity against a moving far end
 }  // namespace
 
-ControlParams default_control_params(float loop_rate_Hz, float cable_length_m) {
-  ControlParams p{};
+float tension_bandwidth_rad_s(float loop_rate_Hz) {
   const float rate_Hz = (std::isfinite(loop_rate_Hz) && (loop_rate_Hz > 100.0F)) ? loop_rate_Hz : 5000.0F;
-  const float r = p.drum_radius_m;
-  const float mass_kg = p.reel_inertia_kgm2 / (r * r);
-  const float n_per_A = p.gear_ratio * p.gear_efficiency * p.torque_constant_NmPerA / r;
-  const float length_m = (std::isfinite(cable_length_m) && (cable_length_m > 0.1F)) ? cable_length_m : kDesignLength_m;
-  const float wn2 = (kDesignEA_N / length_m) / mass_kg;
   const float delay_s = kLoopDelay_periods / rate_Hz + kCurrentLoopDelay_s;
   float wc = kTwoPi * kDesignBandwidth_Hz;
   if (wc > kDelayPhaseBudget_rad / delay_s) {
     wc = kDelayPhaseBudget_rad / delay_s;
   }
+  return wc;
+}
+
+ControlParams default_control_params(float loop_rate_Hz, float cable_length_m) {
+  ControlParams p{};
+  const float r = p.drum_radius_m;
+  const float mass_kg = p.reel_inertia_kgm2 / (r * r);
+  const float n_per_A = p.gear_ratio * p.gear_efficiency * p.torque_constant_NmPerA / r;
+  const float length_m = (std::isfinite(cable_length_m) && (cable_length_m > 0.1F)) ? cable_length_m : kDesignLength_m;
+  const float wn2 = (kDesignEA_N / length_m) / mass_kg;
+  const float wc = tension_bandwidth_rad_s(loop_rate_Hz);
   float kp = wc * wc / wn2 - 1.0F;
   if (kp < 0.0F) {
     kp = 0.0F;

@@ -64,6 +64,10 @@ struct ControlParams {
 // The gains for a loop rate and a cable length (the cable's stiffness EA/L sets the reel-cable
 // resonance the design is built around; 1.5 m is the design cable).
 [[nodiscard]] ControlParams default_control_params(float loop_rate_Hz = 5000.0F, float cable_length_m = 1.5F);
+// The tension loop's crossover (rad/s) those gains are designed for: 70 Hz where the loop's delay
+// allows it, else the delay's phase budget (440 rad/s at 5 kHz and 2 kHz, 324 rad/s at 1 kHz).
+// The host matches its fastest loops to it (control::match_reel_bandwidth).
+[[nodiscard]] float tension_bandwidth_rad_s(float loop_rate_Hz);
 
 class TensionController {
  public:

@@ -403,3 +403,34 @@ TEST(PlatformController, AllReelsStaleThenFresh_GivesNoVelocitySpikeAcrossTheGap
   EXPECT_TRUE(warm_again);
   EXPECT_LT(worst, 0.5 + 1e-6);  // never the gap's 5 mm in 1 ms
 }
+
+// GIVEN the shipped gains WHEN matched to the MCU's reels (the reference) or faster ones THEN
+// nothing changes; WHEN matched to the Linux boards' 1 kHz reels (324 rad/s) THEN the rotational
+// admittance's crossover scales with theirs (kp r^2, kd r, ki r^3: by hand) and nothing else;
+// a bandwidth that is not a positive number changes nothing.
+TEST(MatchReelBandwidth, TheRotationalAdmittanceScalesWithTheReelsCrossoverAndNothingElse) {
+  const PlatformControllerConfig ref{};
+  PlatformControllerConfig same = ref;
+  match_reel_bandwidth(same, kReferenceReelBandwidth_rad_s);
+  match_reel_bandwidth(same, 2.0 * kReferenceReelBandwidth_rad_s);
+  match_reel_bandwidth(same, std::numeric_limits<double>::quiet_NaN());
+  match_reel_bandwidth(same, 0.0);
+  EXPECT_EQ(same.haptics.gains.kp_pos, ref.haptics.gains.kp_pos);
+  EXPECT_EQ(same.haptics.gains.kd_pos, ref.haptics.gains.kd_pos);
+  EXPECT_EQ(same.haptics.gains.ki_pos, ref.haptics.gains.ki_pos);
+  PlatformControllerConfig slow = ref;
+  const double bw = 324.1;
+  const double r = bw / (2.0 * 3.141592653589793 * 70.0);
+  match_reel_bandwidth(slow, bw);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(slow.haptics.gains.kp_pos(i), ref.haptics.gains.kp_pos(i));
+    EXPECT_DOUBLE_EQ(slow.haptics.gains.kd_pos(i), ref.haptics.gains.kd_pos(i));
+    EXPECT_DOUBLE_EQ(slow.haptics.gains.ki_pos(i), ref.haptics.gains.ki_pos(i));
+    EXPECT_NEAR(slow.haptics.gains.kp_pos(3 + i), ref.haptics.gains.kp_pos(3 + i) * r * r, 1e-9);
+    EXPECT_NEAR(slow.haptics.gains.kd_pos(3 + i), ref.haptics.gains.kd_pos(3 + i) * r, 1e-12);
+    EXPECT_NEAR(slow.haptics.gains.ki_pos(3 + i), ref.haptics.gains.ki_pos(3 + i) * r * r * r, 1e-9);
+  }
+  // The crossover sqrt(kp / I) on any inertia scales by r.
+  EXPECT_NEAR(std::sqrt(slow.haptics.gains.kp_pos(4) / ref.haptics.gains.kp_pos(4)), r, 1e-12);
+  EXPECT_EQ(slow.hold_kd_Nm_s_rad, ref.hold_kd_Nm_s_rad);  // the hold is not the admittance
+}

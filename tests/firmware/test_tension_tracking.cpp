@@ -233,6 +233,22 @@ FWTEST(TensionTracking, DefaultGainsAreTheDerivation) {
   FW_EXPECT(l1k.kp_A_per_N < der.kp_A_per_N);
 }
 
+// The crossover the gains are designed for, by hand: 70 Hz where the delay allows it (5 kHz:
+// 0.2 ms + the current loop's 0.08 ms), else 0.35 rad over the delay (1 kHz: 1.08 ms); the
+// derivation's kd is 2 zeta wc / wn^2, so it scales with that crossover. A bad rate is 5 kHz.
+FWTEST(TensionTracking, BandwidthIsSeventyHertzOrTheDelaysPhaseBudget) {
+  const double two_pi = 6.283185307179586;
+  const double current_s = 1.0 / (two_pi * 2000.0);
+  FW_EXPECT_NEAR(cdli::fw::tension_bandwidth_rad_s(5000.0F), two_pi * 70.0, 1e-2);
+  FW_EXPECT_NEAR(cdli::fw::tension_bandwidth_rad_s(2000.0F), two_pi * 70.0, 1e-2);
+  FW_EXPECT_NEAR(cdli::fw::tension_bandwidth_rad_s(1000.0F), 0.35 / (1e-3 + current_s), 1e-2);
+  FW_EXPECT_NEAR(cdli::fw::tension_bandwidth_rad_s(-1.0F), two_pi * 70.0, 1e-2);
+  const cdli::fw::ControlParams g5 = cdli::fw::default_control_params(5000.0F);
+  const cdli::fw::ControlParams g1 = cdli::fw::default_control_params(1000.0F);
+  FW_EXPECT_NEAR(g1.kd_As_per_N / g5.kd_As_per_N,
+                 cdli::fw::tension_bandwidth_rad_s(1000.0F) / cdli::fw::tension_bandwidth_rad_s(5000.0F), 1e-4);
+}
+
 // Property: random setpoints, random gains within sane ranges and random far-end motion, on the
 // plant in closed loop, never command more than the current limit nor a non-finite current.
 FWTEST(TensionTracking, PropertyCurrentAlwaysWithinLimit) {

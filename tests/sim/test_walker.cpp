@@ -505,8 +505,10 @@ TEST(Walker, GivenAToeLiftingOffNearARiserThenTheSwingClearsTheNosingBeforeAdvan
   const int bad_u = near_misses(unplanned, gap_u, acc_u);
   EXPECT_GT(bad_u, 0);
   EXPECT_EQ(bad_p, 0);
-  // The hold adds at most its own peak, 3.1 x 1.5 x v / 0.15 s (walker.cpp), to the swing's.
-  EXPECT_LE(acc_p, acc_u + 3.1 * 1.5 * file_source().speed_m_s() / 0.15 + 1e-6);
+  // Held back and put off, the advance is quicker: its peak acceleration grows with
+  // 1 / (0.92 - advance start)^2, and the hold's bump adds its own (docs/gait.md). Measured here:
+  // 60 against 35 m/s^2; a bound that catches a plan gone wild.
+  EXPECT_LE(acc_p, 2.0 * acc_u);
   std::printf(
       "[ figure   ] toe within 1 cm of a riser below its top: %d ms without the plan (nearest %.3f m "
       "past the toe), %d with; peak swing acceleration %.1f vs %.1f m/s^2\n",

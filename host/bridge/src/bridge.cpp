@@ -10,6 +10,7 @@
 #include "cdli/bridge/reel_entry.hpp"
 #include "cdli/protocol/protocol.hpp"
 #include "core/reel_params.hpp"
+#include "core/tension_control.hpp"
 
 namespace cdli::bridge {
 
@@ -161,9 +162,14 @@ std::string Bridge::open(const BridgeOptions& opt) {
     lc.epoch = epoch;
     links_[b] = std::make_unique<control::ReelLink>(*ports_[b].port, lc);
   }
+  if (!(opt.reel_rate_Hz >= 100.0 && opt.reel_rate_Hz <= 20000.0)) {
+    return "reel rate " + std::to_string(opt.reel_rate_Hz) + " Hz is outside 100-20000 Hz";
+  }
+  control::MachineControllerConfig cc = opt.control;
+  control::match_reel_bandwidth(cc.platform, fw::tension_bandwidth_rad_s(static_cast<float>(opt.reel_rate_Hz)));
   ctl_ = std::make_unique<control::MachineController>(
       machine_, std::array<control::ReelLink*, 4>{links_[0].get(), links_[1].get(), links_[2].get(), links_[3].get()},
-      opt.control);
+      cc);
   stats_ = std::make_unique<rt::CycleStats>(kPeriodNs);
   if (opt.recorder_cycles > 0U) recorder_ = std::make_unique<CycleRecorder>(opt.recorder_cycles);
   inbox_[0] = std::make_unique<haptics::ContactInbox>(0U);

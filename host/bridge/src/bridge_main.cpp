@@ -25,12 +25,14 @@ int usage() {
       "usage: cdli-bridge [--config FILE] (--udp-base PORT | --buses L0,L1,R0,R1) [--machine NAME]\n"
       "                   [--domain N] [--token FILE] [--fifo PRIO] [--cpu N] [--no-mlock] [--no-sensors]\n"
       "                   [--auto-arm] [--run-for-s S] [--no-dds] [--dds-poll-ms N]\n"
-      "                   [--recorder FILE [--recorder-s S]]\n"
+      "                   [--recorder FILE [--recorder-s S]] [--reel-rate-hz HZ]\n"
       "  --udp-base PORT  the four buses on udp:239.255.0.1:PORT..PORT+3 (left 0, left 1, right 0, right 1)\n"
       "  --buses ...      four CanPort specs, e.g. socketcan:can0,socketcan:can1,socketcan:can2,socketcan:can3\n"
       "  --auto-arm       arm once the self-test passes and activate once armed (demo, tests); never clears\n"
       "                   a latched reel (the operator's clear faults does)\n"
       "  --dds-poll-ms N  the DDS thread polls every N ms instead of waiting on its waitset (comparison)\n"
+      "  --reel-rate-hz HZ  the reels' control rate (default 1000, cdli-reel on Linux; 5000 on the MCU\n"
+      "                   boards): the controller's fastest loops are matched to their tension bandwidth\n"
       "  --recorder FILE  keep the last S s (default 10) of cycles (pose, twist, wrench, setpoints, each reel's\n"
       "                   status and age) and write them to FILE as CSV at exit\n");
   return 2;
@@ -86,6 +88,9 @@ int main(int argc, char** argv) {
     } else if (a == "--recorder-s" && v) {
       recorder_s = std::atof(argv[++i]);
       if (!(recorder_s > 0.0 && recorder_s <= 600.0)) return usage();
+    } else if (a == "--reel-rate-hz" && v) {
+      opt.reel_rate_Hz = std::atof(argv[++i]);
+      if (!(opt.reel_rate_Hz >= 100.0 && opt.reel_rate_Hz <= 20000.0)) return usage();
     } else if (a == "--dds-poll-ms" && v) {
       opt.dds_poll_ms = std::atoi(argv[++i]);
       if (opt.dds_poll_ms < 1 || opt.dds_poll_ms > 1000) return usage();

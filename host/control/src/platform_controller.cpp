@@ -404,4 +404,13 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   return o;
 }
 
+void match_reel_bandwidth(PlatformControllerConfig& c, double reel_bandwidth_rad_s) {
+  if (!std::isfinite(reel_bandwidth_rad_s) || !(reel_bandwidth_rad_s > 0.0)) return;
+  const double r = std::clamp(reel_bandwidth_rad_s / kReferenceReelBandwidth_rad_s, 0.1, 1.0);
+  auto& g = c.haptics.gains;
+  g.kp_pos.tail<3>() *= r * r;
+  g.kd_pos.tail<3>() *= r;
+  g.ki_pos.tail<3>() *= r * r * r;
+}
+
 }  // namespace cdli::control

@@ -354,6 +354,9 @@ int main(int argc, char** argv) {
   // The last 10 s of cycles beside the sim's: the host's side of a failure.
   br.args = {CDLI_BRIDGE_BIN,        "--udp-base", std::to_string(udp_base),        "--domain",
              std::to_string(domain), "--recorder", run_dir + "/bridge-recorder.csv"};
+  // The reels' rate, so that the bridge matches its loops to their tension bandwidth.
+  br.args.emplace_back("--reel-rate-hz");
+  br.args.push_back(std::to_string(1000000U / cdli::board::linux_board::kFacts.control_period_us));
   if (auto_arm) br.args.emplace_back("--auto-arm");
   if (!sim_on) br.args.emplace_back("--no-sensors");  // no F/T or IMU node without the sim
   // The operator token: made here before the bridge starts, so that the launcher can sign the

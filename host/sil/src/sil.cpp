@@ -21,6 +21,7 @@
 #include "cdli/vem/vem.hpp"
 #include "core/param_store.hpp"
 #include "core/reel_controller.hpp"
+#include "core/tension_control.hpp"
 
 namespace cdli::sil {
 
@@ -1023,7 +1024,11 @@ std::unique_ptr<Sil> Sil::create(const SilConfig& cfg, std::string& error) {
   for (auto& n : im->reels) n->ctl->init();
   im->compute_static_setpoints();
   if (cfg.host == HostKind::kController) {
-    const control::MachineControllerConfig& mcc = cfg.controller;
+    control::MachineControllerConfig mcc = cfg.controller;
+    if (cfg.match_reel_bandwidth) {
+      control::match_reel_bandwidth(mcc.platform,
+                                    fw::tension_bandwidth_rad_s(1.0e6F / static_cast<float>(cfg.fw_period_us)));
+    }
     im->mc = std::make_unique<control::MachineController>(
         im->machine,
         std::array<control::ReelLink*, 4>{im->links[0].get(), im->links[1].get(), im->links[2].get(),

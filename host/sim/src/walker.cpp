@@ -166,27 +166,27 @@ void Walker::swing_reference(const Swing& sw, double rise_end, double descend_st
   w_d = sw.start.Q * rv * a_d;
 }
 
-double Walker::riser_clearance(const Swing& sw, const mech::Aabb& sole, const Vec3& belt_lab, double t_s,
-                               double advance_start, bool hold) const {
+double Walker::riser_clearance(const Swing& sw, const mech::Aabb& sole, const Vec3& shift_now, const Vec3& belt_lab,
+                               double t_s, double advance_start, bool hold) const {
   constexpr int kSamples = 24;
   double worst = std::numeric_limits<double>::infinity();
   if (sw.profile_n < 2) return worst;
   const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
-  const double s_end = cfg_.swing_descend_start;  // from there on the sole goes down to its tread
+  const double s_end = sw.descend_start;  // from there on the sole goes down to its tread
   const double s_now = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
   if (s_now >= s_end) return worst;
   Swing cand = sw;
   cand.advance_start = advance_start;
   cand.hold_s = hold ? kHold_s : 0.0;
-  cand.hold_v = Vec3(-kHoldGain * belt_lab.x(), -kHoldGain * belt_lab.y(), 0.0);
+  if (s_now <= 1e-9) cand.hold_v = Vec3(-kHoldGain * belt_lab.x(), -kHoldGain * belt_lab.y(), 0.0);
   const double riser_z = sw.lift_ground_z + cfg_.foothold_step_m;
-  // The profile is in the lab of its sampling time; a world point is belt_lab dt further on
-  // (along x as the avatar walks, along z as the washout takes it up the stairs).
+  // The profile is in the lab of its sampling time: a lab point now is shift_now further on it
+  // (the avatar's measured advance since then), and belt_lab dt more at a later time.
   auto toe_at = [&](double t, Pose& p_d) {
     Vec3 v_d;
     Vec3 w_d;
-    swing_reference(cand, cfg_.swing_rise_end, cfg_.swing_descend_start, t, p_d, v_d, w_d);
-    return p_d.p.x() + sole.hi.x() + belt_lab.x() * (t - sw.profile_t_s);
+    swing_reference(cand, cand.rise_end, cand.descend_start, t, p_d, v_d, w_d);
+    return p_d.p.x() + sole.hi.x() + shift_now.x() + belt_lab.x() * (t - t_s);
   };
   Pose p_d;
   const double toe_now = toe_at(sw.t0_s + T * s_now, p_d);
@@ -198,7 +198,7 @@ double Walker::riser_clearance(const Swing& sw, const mech::Aabb& sole, const Ve
     const int i1 =
         std::min(sw.profile_n - 1,
                  static_cast<int>(std::ceil((toe + cfg_.riser_margin_m - sw.profile_x0_m) / sw.profile_dx_m)) + 1);
-    const double z_sole = p_d.p.z() + sole.lo.z() + belt_lab.z() * (t - sw.profile_t_s);
+    const double z_sole = p_d.p.z() + sole.lo.z() + shift_now.z() + belt_lab.z() * (t - t_s);
     for (int i = i0; i <= i1; ++i) {
       const double h = sw.profile_z[static_cast<std::size_t>(i)];
       if (!(h > riser_z)) continue;
@@ -214,22 +214,27 @@ double Walker::riser_clearance(const Swing& sw, const mech::Aabb& sole, const Ve
   return worst;
 }
 
-void Walker::plan_advance(Swing& sw, const mech::Aabb& sole, const Vec3& belt_lab, double t_s) const {
+void Walker::plan_advance(Swing& sw, const mech::Aabb& sole, const Eigen::Isometry3d& world_from_lab,
+                          const Vec3& belt_world, double t_s) const {
   const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
   const double s_now = (t_s - sw.t0_s) / T;
-  // Only at lift-off: a later change of the hold would move the reference.
-  if (cfg_.riser_margin_m < 0.0 || sw.profile_n < 2 || s_now > 1e-9) return;
+  if (cfg_.riser_margin_m < 0.0 || sw.profile_n < 2 || s_now >= sw.advance_start) return;  // advancing: fixed
+  const Vec3 shift_now = sw.profile_R.transpose() * (world_from_lab.translation() - sw.profile_wfl_p);
+  const Vec3 belt_lab = sw.profile_R.transpose() * belt_world;
   constexpr double kStep = 0.01;
-  const double first = std::max(kAdvanceStart, s_now);
-  const int n = std::max(0, static_cast<int>((cfg_.swing_rise_end - first) / kStep + 1e-9));
+  // At lift-off the hold is chosen too; later (the advance not yet begun) the advance may only be
+  // put off further, with the hold as chosen: either keeps the reference where it is, a = 0.
+  const bool lift_off = s_now <= 1e-9;
+  const double first = lift_off ? std::max(kAdvanceStart, s_now) : sw.advance_start;
+  const int n = std::max(0, static_cast<int>((sw.rise_end - first) / kStep + 1e-9));
   double best = first;
-  bool best_hold = false;
+  bool best_hold = lift_off ? false : sw.hold_s > 0.0;
   double best_margin = -std::numeric_limits<double>::infinity();
-  // First as planned, then held back with the advance put off further and further.
-  for (int c = 0; c <= n + 1; ++c) {
-    const bool hold = c > 0;
-    const double a0 = first + kStep * std::max(c - 1, 0);
-    const double m = riser_clearance(sw, sole, belt_lab, t_s, a0, hold);
+  // At lift-off first as planned, then held back with the advance put off further and further.
+  for (int c = 0; c <= n + (lift_off ? 1 : 0); ++c) {
+    const bool hold = lift_off ? c > 0 : sw.hold_s > 0.0;
+    const double a0 = first + kStep * (lift_off ? std::max(c - 1, 0) : c);
+    const double m = riser_clearance(sw, sole, shift_now, belt_lab, t_s, a0, hold);
     if (m >= 0.0) {
       best = a0;
       best_hold = hold;
@@ -242,8 +247,10 @@ void Walker::plan_advance(Swing& sw, const mech::Aabb& sole, const Vec3& belt_la
     }
   }
   sw.advance_start = best;
-  sw.hold_s = best_hold ? kHold_s : 0.0;
-  sw.hold_v = Vec3(-kHoldGain * belt_lab.x(), -kHoldGain * belt_lab.y(), 0.0);
+  if (lift_off) {
+    sw.hold_s = best_hold ? kHold_s : 0.0;
+    sw.hold_v = Vec3(-kHoldGain * belt_lab.x(), -kHoldGain * belt_lab.y(), 0.0);
+  }
 }
 
 WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& platforms,
@@ -458,10 +465,22 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         // The ground along the foot's line, from behind the heel to beyond the farthest toe the
         // swing can reach in the world (a foothold's shift and the belt's advance over the swing).
         sw.advance_start = kAdvanceStart;
+        // A high rise (a stair up) takes longer: its minimum-jerk peak speed is 1.875 h / t_rise,
+        // and at the default 35 % a 0.25 m rise peaked at 3.1 m/s, the reels' cable-speed limit.
+        sw.rise_end = cfg_.swing_rise_end;
+        sw.descend_start = cfg_.swing_descend_start;
+        if (remaining >= kMinSwing_s && cfg_.max_rise_speed_m_s > 0.0) {
+          const double need = 1.875 * (sw.apex_z - sw.start.p.z()) / (cfg_.max_rise_speed_m_s * remaining);
+          sw.rise_end = std::clamp(need, cfg_.swing_rise_end, cfg_.swing_rise_end_max);
+          sw.descend_start =
+              std::max(cfg_.swing_descend_start, sw.rise_end + (cfg_.swing_descend_start - cfg_.swing_rise_end));
+          sw.descend_start = std::min(sw.descend_start, 0.85);
+        }
         sw.hold_s = 0.0;
         sw.lift_ground_z = ground;
         sw.profile_n = 0;
-        sw.profile_t_s = t_s;
+        sw.profile_wfl_p = world_from_lab.translation();
+        sw.profile_R = world_from_lab.linear();
         if (remaining >= kMinSwing_s && cfg_.riser_margin_m >= 0.0) {
           const double reach = std::fabs((R_lab_from_world * belt_world_).x()) * remaining;
           sw.profile_x0_m = std::min(sw.start.p.x(), sw.target.x()) + sole.lo.x() - 0.05;
@@ -479,7 +498,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
             sw.profile_z[static_cast<std::size_t>(i)] = h;
           }
           sw.profile_n = n;
-          plan_advance(sw, sole, R_lab_from_world * belt_world_, t_s);
+          plan_advance(sw, sole, world_from_lab, belt_world_, t_s);
         }
       }
     }
@@ -501,7 +520,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
       const double step = kReplanRate_m_s * dt_s;
       sw.target.z() += std::clamp(z_new - sw.target.z(), -step, step);
       sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + cfg_.clearance_m;
-      plan_advance(sw, sole, R_lab_from_world * belt_world_, t_s);
+      plan_advance(sw, sole, world_from_lab, belt_world_, t_s);
     }
     // The landing tilt follows the newest prediction of the landing point for most of the swing
     // (at lift-off the point is a belt's prediction 0.4 s ahead, and a slope's foot is a seam),
@@ -538,7 +557,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     Vec3 v_d = Vec3::Zero();
     Vec3 w_d = Vec3::Zero();
     if (fs.swing.valid) {
-      swing_reference(fs.swing, cfg_.swing_rise_end, cfg_.swing_descend_start, t_s, p_d, v_d, w_d);
+      swing_reference(fs.swing, fs.swing.rise_end, fs.swing.descend_start, t_s, p_d, v_d, w_d);
       swing_law = impedance(cfg_.swing_K_N_m, cfg_.swing_D_N_s_m, cfg_.swing_K_Nm_rad, cfg_.swing_D_Nm_s_rad, p_d, v_d,
                             w_d, pk);
     }

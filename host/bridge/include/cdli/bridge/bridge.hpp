@@ -57,6 +57,9 @@ struct BridgeOptions {
   std::string token_path;              // operator token (0600); empty: no arming over DDS
   rt::RtRequest rt{};                  // SCHED_FIFO, mlockall, CPU; each falls back
   control::MachineControllerConfig control{};
+  // The reels' control rate: the controller's fastest loops are matched to their tension
+  // bandwidth (control::match_reel_bandwidth). 1 kHz: cdli-reel on Linux; 5000 for the MCU boards.
+  double reel_rate_Hz{1000.0};
   bool dds{true};          // false: no DDS thread (tests of the real-time side)
   std::uint16_t epoch{0};  // 0: drawn from the clock at start
   // 0: the DDS thread waits on a waitset (contact sets and commands taken on arrival); N > 0:

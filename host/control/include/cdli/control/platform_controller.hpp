@@ -17,6 +17,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 
 #include "cdli/haptics/contact_set.hpp"
 #include "cdli/haptics/foot_cycle.hpp"
@@ -172,6 +173,17 @@ struct PlatformControllerConfig {
   double hold_kd_Nm_s_rad{3.0};
   double hold_blend_s{0.02};
 };
+
+// The shipped haptic gains are tuned against the MCU's reels: a 5 kHz tension loop crossing over
+// at 440 rad/s (fw::tension_bandwidth_rad_s). The rotational admittance is the host loop nearest
+// that bandwidth (400 N m/rad on the 0.0225 kg m^2 of pitch the half inertia compensation leaves:
+// 133 rad/s), and on slower reels its phase margin goes: on the Linux boards' 1 kHz reels
+// (324 rad/s) a sole rocking over the slope's kink oscillated in pitch at ~8 Hz until a cable went
+// slack, and 0 of 12 SIL walks lasted the 60 s. This scales its crossover with the reels':
+// kp by r^2, kd by r, ki by r^3, r = reel / reference bandwidth, at most 1 (10 of 12 walk the
+// 60 s then; scaling the translational admittance too measured worse, 7 of 12; docs/control.md).
+inline constexpr double kReferenceReelBandwidth_rad_s = 2.0 * std::numbers::pi * 70.0;
+void match_reel_bandwidth(PlatformControllerConfig& c, double reel_bandwidth_rad_s);
 
 struct PlatformOutputs {
   Tensions tau_N{Tensions::Zero()};  // setpoints, each in [tau_min, tau_max]

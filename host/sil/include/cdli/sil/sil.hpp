@@ -67,6 +67,9 @@ struct SilConfig {
   double duration_s{5.0};
   std::uint64_t seed{1U};
   std::uint32_t fw_period_us{200U};  // the firmware's control period (the MCU's 5 kHz)
+  // The controller's fastest loops matched to the reels' tension bandwidth at that period
+  // (control::match_reel_bandwidth; no change at 5 kHz). False: `controller` as given.
+  bool match_reel_bandwidth{true};
   double plant_step_s{1.0e-4};
   bool sensor_noise{true};
   bool reel_friction{true};  // false: frictionless reels (experiments: what the friction costs)

@@ -63,6 +63,10 @@ struct WalkerConfig {
   // `swing_rise_end`, hold, descend from `swing_descend_start` to the landing.
   double swing_rise_end{0.35};
   double swing_descend_start{0.45};
+  // A rise higher than max_rise_speed_m_s allows within swing_rise_end (a stair up) ends later,
+  // up to swing_rise_end_max, and its descent starts as much later; 0: off.
+  double max_rise_speed_m_s{2.5};
+  double swing_rise_end_max{0.6};
   // The foot lands flat on an incline up to this tilt; a steeper one (a stair's edge) level.
   double max_landing_tilt_rad{0.20};
   // Swing leg impedance (about the F/T origin, G_g axes).
@@ -185,9 +189,11 @@ class Walker {
     mech::Mat3 target_Q{mech::Mat3::Identity()};  // the landing orientation (flat on the terrain)
     mech::Vec3 v0{mech::Vec3::Zero()};            // platform velocity at lift-off
     double apex_z{0.0};
-    double foothold_dx_m{0.0};              // the landing's shift along x onto one level (cfg foothold_*)
-    double foothold_plan_dx_m{0.0};         // the shift chosen; foothold_dx_m moves toward it at a bounded rate
-    double advance_start{0.08};             // fraction of the swing where the advance begins (risers)
+    double foothold_dx_m{0.0};       // the landing's shift along x onto one level (cfg foothold_*)
+    double foothold_plan_dx_m{0.0};  // the shift chosen; foothold_dx_m moves toward it at a bounded rate
+    double advance_start{0.08};      // fraction of the swing where the advance begins (risers)
+    double rise_end{0.35};           // this swing's vertical phases (cfg swing_rise_end, max_rise_speed_m_s)
+    double descend_start{0.45};
     double hold_s{0.0};                     // > 0: held back over this time (a riser), see swing_reference
     mech::Vec3 hold_v{mech::Vec3::Zero()};  // the hold's peak lab velocity
     double lift_ground_z{0.0};              // the ground under the sole at lift-off (lab)
@@ -198,7 +204,8 @@ class Walker {
     int profile_n{0};
     double profile_x0_m{0.0};
     double profile_dx_m{0.01};
-    double profile_t_s{0.0};
+    mech::Vec3 profile_wfl_p{mech::Vec3::Zero()};  // world_from_lab when it was sampled
+    mech::Mat3 profile_R{mech::Mat3::Identity()};
   };
   struct FootState {
     bool initialised{false};
@@ -216,10 +223,15 @@ class Walker {
                               mech::Vec3& v_d, mech::Vec3& w_d);
   // The least margin (m) by which the planned sole clears the risers of sw's profile from t_s on
   // with the advance starting at `advance_start`; +inf when no riser is near it.
-  double riser_clearance(const Swing& sw, const mech::Aabb& sole, const mech::Vec3& belt_lab, double t_s,
-                         double advance_start, bool hold) const;
+  // shift_now: where a lab point of now is on the profile's lab (the avatar's advance since it was
+  // sampled); belt_lab: the world's velocity in that lab.
+  double riser_clearance(const Swing& sw, const mech::Aabb& sole, const mech::Vec3& shift_now,
+                         const mech::Vec3& belt_lab, double t_s, double advance_start, bool hold) const;
   // The earliest advance start (from now, 1 % steps up to the rise's end) that clears them.
-  void plan_advance(Swing& sw, const mech::Aabb& sole, const mech::Vec3& belt_lab, double t_s) const;
+  // At lift-off it also chooses whether to hold back; later, until the advance begins, it only
+  // puts the advance off further if the newest belt says the plan no longer clears.
+  void plan_advance(Swing& sw, const mech::Aabb& sole, const Eigen::Isometry3d& world_from_lab,
+                    const mech::Vec3& belt_world, double t_s) const;
 
   WalkerConfig cfg_;
   GaitSource gait_;
