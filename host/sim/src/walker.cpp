@@ -121,8 +121,9 @@ bool Walker::ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& ter
   return true;
 }
 
-void Walker::swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, Pose& p_d, Vec3& v_d,
-                             Vec3& w_d) {
+void Walker::swing_reference(const Swing& sw, double t_s, Pose& p_d, Vec3& v_d, Vec3& w_d) {
+  const double rise_end = sw.rise_end;
+  const double descend_start = sw.descend_start;
   const double T = std::max(sw.t1_s - sw.t0_s, 1e-6);
   const double s = std::clamp((t_s - sw.t0_s) / T, 0.0, 1.0);
   const double a0 = std::clamp(sw.advance_start, 0.0, kAdvanceEnd - 0.1);
@@ -185,7 +186,7 @@ double Walker::riser_clearance(const Swing& sw, const mech::Aabb& sole, const Ve
   auto toe_at = [&](double t, Pose& p_d) {
     Vec3 v_d;
     Vec3 w_d;
-    swing_reference(cand, cand.rise_end, cand.descend_start, t, p_d, v_d, w_d);
+    swing_reference(cand, t, p_d, v_d, w_d);
     return p_d.p.x() + sole.hi.x() + shift_now.x() + belt_lab.x() * (t - t_s);
   };
   Pose p_d;
@@ -462,8 +463,6 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
         }
         sw.apex_z = std::max(sw.start.p.z(), sw.target.z()) + (remaining >= kMinSwing_s ? cfg_.clearance_m : 0.0);
         sw.valid = true;
-        // The ground along the foot's line, from behind the heel to beyond the farthest toe the
-        // swing can reach in the world (a foothold's shift and the belt's advance over the swing).
         sw.advance_start = kAdvanceStart;
         // A high rise (a stair up) takes longer: its minimum-jerk peak speed is 1.875 h / t_rise,
         // and at the default 35 % a 0.25 m rise peaked at 3.1 m/s, the reels' cable-speed limit.
@@ -476,6 +475,8 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
               std::max(cfg_.swing_descend_start, sw.rise_end + (cfg_.swing_descend_start - cfg_.swing_rise_end));
           sw.descend_start = std::min(sw.descend_start, 0.85);
         }
+        // The ground along the foot's line, from behind the heel to beyond the farthest toe the
+        // swing can reach in the world (a foothold's shift and the belt's advance over the swing).
         sw.hold_s = 0.0;
         sw.lift_ground_z = ground;
         sw.profile_n = 0;
@@ -557,7 +558,7 @@ WalkerOutput Walker::step(double t_s, const std::array<PlatformKinematics, 2>& p
     Vec3 v_d = Vec3::Zero();
     Vec3 w_d = Vec3::Zero();
     if (fs.swing.valid) {
-      swing_reference(fs.swing, fs.swing.rise_end, fs.swing.descend_start, t_s, p_d, v_d, w_d);
+      swing_reference(fs.swing, t_s, p_d, v_d, w_d);
       swing_law = impedance(cfg_.swing_K_N_m, cfg_.swing_D_N_s_m, cfg_.swing_K_Nm_rad, cfg_.swing_D_Nm_s_rad, p_d, v_d,
                             w_d, pk);
     }

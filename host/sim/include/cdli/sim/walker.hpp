@@ -219,8 +219,8 @@ class Walker {
   };
   static bool ground_lab_z(const Eigen::Isometry3d& wfl, const TerrainHeight& terrain, double x, double y,
                            double z_guess, double& z_out);
-  static void swing_reference(const Swing& sw, double rise_end, double descend_start, double t_s, mech::Pose& p_d,
-                              mech::Vec3& v_d, mech::Vec3& w_d);
+  // The swing's reference at t_s, with its own vertical phases (rise_end, descend_start).
+  static void swing_reference(const Swing& sw, double t_s, mech::Pose& p_d, mech::Vec3& v_d, mech::Vec3& w_d);
   // The least margin (m) by which the planned sole clears the risers of sw's profile from t_s on
   // with the advance starting at `advance_start`; +inf when no riser is near it.
   // shift_now: where a lab point of now is on the profile's lab (the avatar's advance since it was
