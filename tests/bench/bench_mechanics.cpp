@@ -118,8 +118,9 @@ void BM_OtdDistribution1e6(benchmark::State& st) {
   for (auto _ : st) {
     std::mt19937_64 rng(5);
     std::uniform_real_distribution<double> u(0.0, 1.0);
-    std::vector<double> ns;
-    ns.reserve(1000000);
+    // Touched before the loop: a first-touch page fault every 512 samples would cold the caches of
+    // the solve after it, and 0.2 % of the samples would time the kernel, not the solver.
+    std::vector<double> ns(1000000, 0.0);
     int max_lp = 0;
     long scaled = 0;
     long infeasible = 0;
@@ -149,7 +150,7 @@ void BM_OtdDistribution1e6(benchmark::State& st) {
       const OtdResult r = solve_otd(p);
       const auto t1 = std::chrono::steady_clock::now();
       benchmark::DoNotOptimize(r);
-      ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+      ns[i] = std::chrono::duration<double, std::nano>(t1 - t0).count();
       max_lp = std::max(max_lp, r.lp_iterations);
       scaled += r.status == OtdStatus::Scaled ? 1 : 0;
       infeasible += r.status == OtdStatus::Infeasible ? 1 : 0;
@@ -234,12 +235,11 @@ BENCHMARK(BM_FullCycleBothPlatforms);
 void BM_FullCycleDistribution1e6(benchmark::State& st) {
   static CycleState cs;
   for (auto _ : st) {
-    std::vector<double> us;
-    us.reserve(1000000);
+    std::vector<double> us(1000000, 0.0);  // touched before the loop, as above
     for (std::size_t i = 0; i < 1000000; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       benchmark::DoNotOptimize(one_cycle(cs, (i * 2654435761U) & 4095));
-      us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      us[i] = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     }
     std::sort(us.begin(), us.end());
     st.counters["median_us"] = us[us.size() / 2];
@@ -248,6 +248,29 @@ void BM_FullCycleDistribution1e6(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_FullCycleDistribution1e6)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+// The same cycle with preemption taken out: each of the 4096 inputs run 64 times, its fastest run
+// kept (a preemption cannot make a run faster). The slowest input is the algorithm's CPU-bound worst
+// case, so a p99.9 of the distribution above that is far beyond it is the machine, not the code.
+void BM_FullCycleSlowestInput(benchmark::State& st) {
+  static CycleState cs;
+  for (auto _ : st) {
+    std::vector<double> best(4096, 1e9);
+    for (int r = 0; r < 64; ++r) {
+      for (std::size_t j = 0; j < 4096; ++j) {
+        const auto t0 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(one_cycle(cs, j));
+        best[j] =
+            std::min(best[j], std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      }
+    }
+    std::sort(best.begin(), best.end());
+    st.counters["median_us"] = best[best.size() / 2];
+    st.counters["p999_us"] = best[best.size() * 999 / 1000];
+    st.counters["max_us"] = best.back();
+  }
+}
+BENCHMARK(BM_FullCycleSlowestInput)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
