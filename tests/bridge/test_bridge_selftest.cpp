@@ -112,6 +112,9 @@ struct UdpMachine {
   std::array<std::atomic<std::uint8_t>, 16> state{};
   std::atomic<bool> stop{false};
   std::atomic<bool> prev_alive{true};
+  // One reel's status frames lost for mute_cycles steps (its firmware runs on): a few lost frames.
+  std::atomic<int> mute_reel{-1};
+  std::atomic<int> mute_cycles{0};
   std::thread th;
 
   UdpMachine(const std::vector<std::pair<int, int>>& v) : victims(v) {
@@ -171,7 +174,10 @@ struct UdpMachine {
         }
       }
       clock.t_us += 1000U;
+      const int muted = mute_cycles.load() > 0 ? mute_reel.load() : -1;
+      if (muted >= 0) (void)mute_cycles.fetch_sub(1);
       for (std::size_t i = 0; i < reels.size(); ++i) {
+        reels[i]->port->mute = static_cast<int>(i) == muted;
         reels[i]->step();
         state[i] = static_cast<std::uint8_t>(reels[i]->ctl->state());
       }
@@ -284,4 +290,98 @@ TEST(BridgeSelfTest, ClearFaultsWithNothingLatchedIsARefusalNamingWhy) {
   EXPECT_EQ(br.clears_sent(), 0U);
   EXPECT_EQ(br.state(), control::HostState::kReady);
   br.stop();
+}
+
+namespace {
+
+// One attempt; `again` when this machine stalled the rig itself (the other platform's reels went
+// silent too, or every reel at once): a stall of the stepping thread is not the fault under test.
+void readmission_scenario(bool last, bool& again) {
+  again = false;
+  UdpMachine m({});
+  const std::string machine_name = "readmit-" + std::to_string(getpid());
+  dds::Node watcher;
+  dds::NodeOptions wo;
+  wo.machine = machine_name;
+  ASSERT_EQ(watcher.open(wo), "");
+  ASSERT_GT(watcher.reader(dds::Topic::kSafetyEvent), 0);
+  bridge::BridgeOptions opt;
+  opt.config_path = mech::default_config_path();
+  opt.buses = m.buses;
+  opt.machine = machine_name;
+  opt.rt.lock_memory = false;
+  opt.control.require_sensors = false;
+  bridge::Bridge br;
+  ASSERT_EQ(br.open(opt), "");
+  br.start();
+  ASSERT_TRUE(wait_for([&] { return br.state() == control::HostState::kReady; }, 10000))
+      << control::to_string(br.state()) << ": " << br.reason();
+  ASSERT_TRUE(br.request(bridge::RtOp::kArm));
+  ASSERT_TRUE(wait_for([&] { return br.state() == control::HostState::kArmed; }, 10000))
+      << control::to_string(br.state()) << ": " << br.reason();
+  ASSERT_TRUE(br.request(bridge::RtOp::kActivate));
+  ASSERT_TRUE(wait_for([&] { return br.state() == control::HostState::kActive; }, 10000))
+      << control::to_string(br.state()) << ": " << br.reason();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const bool quiet_before = br.reel_silent_recoveries(0) == 0U && br.reel_silent_recoveries(1) == 0U &&
+                            br.state() == control::HostState::kActive;
+
+  m.mute_reel = 2;
+  m.mute_cycles = 12;
+  const bool readmitted = wait_for([&] { return br.reel_silent_recoveries(0) >= 1U; }, 5000);
+  std::vector<cdli_msg_SafetyEvent> got;
+  (void)wait_for(
+      [&] {
+        std::array<cdli_msg_SafetyEvent, 8> ev{};
+        const int n = watcher.take(dds::Topic::kSafetyEvent, ev.data(), sizeof(cdli_msg_SafetyEvent), 8);
+        for (int i = 0; i < n; ++i) got.push_back(ev[static_cast<std::size_t>(i)]);
+        for (const auto& e : got) {
+          if (e.code == bridge::kEventReelReadmitted && e.platform == 0U) return true;
+        }
+        return false;
+      },
+      5000);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const bool stalled = !quiet_before || br.reel_silent_recoveries(1) != 0U || br.reel_silent_recoveries(0) > 1U;
+  if (stalled && !last) {
+    std::printf("[ bridge ] the rig stalled (re-admissions %llu/%llu, %s): again\n",
+                static_cast<unsigned long long>(br.reel_silent_recoveries(0)),
+                static_cast<unsigned long long>(br.reel_silent_recoveries(1)), control::to_string(br.state()));
+    again = true;
+    br.stop();
+    return;
+  }
+  EXPECT_TRUE(readmitted);
+  int readmissions = 0;
+  for (const auto& e : got) {
+    if (e.code != bridge::kEventReelReadmitted) continue;
+    ++readmissions;
+    std::printf("[ bridge ] SafetyEvent severity %u platform %u reel %u: %s\n", e.severity, e.platform, e.reel, e.text);
+    EXPECT_EQ(e.platform, 0U);
+    EXPECT_EQ(e.reel, 2U);
+    EXPECT_EQ(e.severity, 1U);
+    const std::string t = e.text;
+    EXPECT_EQ(t.rfind("platform 0: reel 2 silent ", 0), 0U) << t;
+    EXPECT_NE(t.find("re-admitted (1 so far)"), std::string::npos) << t;
+  }
+  EXPECT_EQ(readmissions, 1);
+  EXPECT_EQ(br.state(), control::HostState::kActive) << br.reason();
+  EXPECT_EQ(br.reel_silent_recoveries(1), 0U);
+  br.stop();
+}
+
+}  // namespace
+
+// GIVEN the bridge ACTIVE on both platforms against the 16 firmware cores WHEN left reel 2's
+// status frames are lost for 12 ms (its firmware runs on) THEN the bridge rides through it: the
+// reel is silent, redistributed, heard again and re-admitted without a stop, and the operator is
+// told on DDS: one SafetyEvent (warning, code kEventReelReadmitted) naming platform 0, reel 2 and
+// the silence's length, and none for the other platform.
+TEST(BridgeSafetyEvents, AReelSilentShorterThanTheRideThroughIsReadmittedAndTheOperatorIsToldOnDds) {
+  constexpr int kAttempts = 3;
+  for (int attempt = 0; attempt < kAttempts; ++attempt) {
+    bool again = false;
+    readmission_scenario(attempt == kAttempts - 1, again);
+    if (!again) break;
+  }
 }

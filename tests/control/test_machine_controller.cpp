@@ -253,6 +253,13 @@ TEST(MachineController, AReelSilentForLessThanTheRideThroughIsRedistributedThenR
   EXPECT_TRUE(s.redistributed);
   EXPECT_EQ(s.stop_after, -1);
   EXPECT_EQ(s.recoveries, 1U);
+  // The re-admission names its reel and how long it was silent (the bridge's SafetyEvent says so):
+  // from the detection to the first fresh status, so the silence less the staleness bound.
+  EXPECT_EQ(r.mc.output().platform[0].readmitted_reels, 1U << 2U);
+  EXPECT_GE(r.mc.output().platform[0].readmitted_after_cycles, 12U - 5U);
+  EXPECT_LE(r.mc.output().platform[0].readmitted_after_cycles, 12U);
+  EXPECT_EQ(r.mc.output().platform[0].silent_reels, 0U);
+  EXPECT_EQ(r.mc.output().platform[1].readmitted_reels, 0U);
   EXPECT_EQ(s.hazards_at_end, 0U);
   EXPECT_EQ(r.mc.state(), HostState::kActive);
   EXPECT_EQ(r.mc.output().platform[0].equality_cables, 0U);

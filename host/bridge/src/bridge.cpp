@@ -122,6 +122,19 @@ LatchedReels latched_reels(const std::array<const control::ReelLink*, 4>& links,
   return l;
 }
 
+std::string describe_readmission(const HazardEvent& e) {
+  std::string reels;
+  for (int n = 0; n < 8; ++n) {
+    if (((e.readmitted_reels >> n) & 1U) == 0U) continue;
+    reels += reels.empty() ? "" : "+";
+    reels += static_cast<char>('0' + n);
+  }
+  const bool several = reels.size() > 1U;
+  return "platform " + std::to_string(e.platform) + (several ? ": reels " : ": reel ") + reels + " silent " +
+         std::to_string(e.silent_cycles) + " cycles, heard again: re-admitted (" + std::to_string(e.readmissions) +
+         " so far)";
+}
+
 std::string describe_latched(LatchedReels l) {
   std::string out;
   for (int p = 0; p < 2; ++p) {
@@ -240,6 +253,7 @@ void Bridge::rt_loop() {
   timer.start(rt::mono_ns());
   std::int64_t last_wake = -1;
   std::array<std::uint16_t, 2> last_hazards{};
+  std::array<std::uint64_t, 2> last_readmissions{};
   std::array<haptics::ContactSet, 2> sets{};
   std::uint32_t k = 0U;
   const std::array<const control::ReelLink*, 4> links{links_[0].get(), links_[1].get(), links_[2].get(),
@@ -317,6 +331,16 @@ void Bridge::rt_loop() {
         const char* why =
             (appeared & control::kHazSequence) != 0U ? ctl_->sequencer(static_cast<int>(p)).failure() : ctl_->reason();
         for (std::size_t c = 0; c + 1U < e.text.size() && why != nullptr && why[c] != '\0'; ++c) e.text[c] = why[c];
+        (void)hazards_.push(e);
+        (void)hazard_events_dds_.push(e);
+      }
+      const control::PlatformReport& rep = out.platform[p];
+      if (rep.reel_silent_recoveries != last_readmissions[p]) {
+        last_readmissions[p] = rep.reel_silent_recoveries;
+        HazardEvent e{wake, static_cast<std::uint8_t>(p), 0U, static_cast<std::uint8_t>(out.state), {}};
+        e.readmitted_reels = rep.readmitted_reels;
+        e.silent_cycles = rep.readmitted_after_cycles;
+        e.readmissions = rep.reel_silent_recoveries;
         (void)hazards_.push(e);
         (void)hazard_events_dds_.push(e);
       }
@@ -568,6 +592,16 @@ void Bridge::publish_outputs(std::uint32_t tick, std::uint32_t& event_seq) {
     ev.stamp_ns = e.stamp_ns;
     ev.seq = event_seq++;
     ev.source = 0;
+    if (e.readmitted_reels != 0U) {
+      ev.severity = 1;
+      ev.platform = e.platform;
+      const bool one = (e.readmitted_reels & (e.readmitted_reels - 1U)) == 0U;
+      ev.reel = one ? static_cast<std::uint8_t>(__builtin_ctz(e.readmitted_reels)) : 255U;
+      ev.code = kEventReelReadmitted;
+      (void)std::snprintf(ev.text, sizeof(ev.text), "%s", describe_readmission(e).c_str());
+      (void)node_->write(dds::Topic::kSafetyEvent, &ev);
+      continue;
+    }
     ev.severity = 2;
     ev.platform = e.platform;
     ev.reel = 255;

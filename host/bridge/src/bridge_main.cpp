@@ -115,7 +115,6 @@ int main(int argc, char** argv) {
   bool reported = false;
   cdli::control::HostState last = cdli::control::HostState::kBoot;
   cdli::bridge::LatchedReels last_latched = 0U;
-  std::array<std::uint64_t, 2> last_recoveries{};
   while (g_stop == 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!reported && bridge.cycles() > 10U) {
@@ -149,19 +148,12 @@ int main(int argc, char** argv) {
     }
     cdli::bridge::HazardEvent e;
     while (bridge.take_hazard(e)) {
-      std::printf("cdli-bridge: platform %u hazards 0x%04x %s\n", e.platform, e.hazards, e.text.data());
-      std::fflush(stdout);
-    }
-    for (int p = 0; p < 2; ++p) {
-      const std::uint64_t n = bridge.reel_silent_recoveries(p);
-      if (n != last_recoveries[static_cast<std::size_t>(p)]) {
-        std::printf(
-            "cdli-bridge: platform %d: the silent reel was heard again within the ride-through: re-admitted "
-            "(%llu so far)\n",
-            p, static_cast<unsigned long long>(n));
-        std::fflush(stdout);
-        last_recoveries[static_cast<std::size_t>(p)] = n;
+      if (e.readmitted_reels != 0U) {
+        std::printf("cdli-bridge: %s\n", cdli::bridge::describe_readmission(e).c_str());
+      } else {
+        std::printf("cdli-bridge: platform %u hazards 0x%04x %s\n", e.platform, e.hazards, e.text.data());
       }
+      std::fflush(stdout);
     }
     if (run_for_s > 0.0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= run_for_s) {
       break;

@@ -174,10 +174,14 @@ std::uint16_t MachineController::detect(int k) {
   if (o.vem == haptics::VemState::kFrozen || o.vem == haptics::VemState::kStopped) h |= kHazVemSilent;
   if (seq_[ku].failed()) h |= kHazSequence;
   if (!energised) return h;
-  for (const ReelInput& r : in_[ku].reels) {
-    if (!r.valid) h |= kHazReelSilent;
+  std::uint8_t silent = 0U;
+  for (std::size_t n = 0; n < in_[ku].reels.size(); ++n) {
+    const ReelInput& r = in_[ku].reels[n];
+    if (!r.valid) silent = static_cast<std::uint8_t>(silent | (1U << n));
     if (latched(r.state) || r.faults != 0U) h |= kHazReelFault;
   }
+  if (silent != 0U) h |= kHazReelSilent;
+  out_.platform[ku].silent_reels = static_cast<std::uint8_t>(out_.platform[ku].silent_reels | silent);
   if (!tracking_[ku]) return h;
   if (c.dkp_fail_run >= S.dkp_fail_cycles) h |= kHazDkp;
   if (c.otd_infeasible_run >= S.otd_infeasible_cycles) h |= kHazOtd;
@@ -417,10 +421,13 @@ const MachineOutputs& MachineController::step(double now_s, double dt_s,
         if (rep.stop == StopPhase::kNone) {
           // Heard again, and not latched or faulted (that is kHazReelFault, a stop): re-admitted.
           ++rep.reel_silent_recoveries;
+          rep.readmitted_reels = rep.silent_reels;
+          rep.readmitted_after_cycles = rep.silent_run;
           rep.hazards = static_cast<std::uint16_t>(rep.hazards & ~kHazReelSilent);
           if (rep.hazards == 0U) rep.first_hazard_s = -1.0;
         }
         rep.silent_run = 0U;
+        rep.silent_reels = 0U;
       }
       const bool in_sequence = out_.state == HostState::kReady || out_.state == HostState::kArmed ||
                                out_.state == HostState::kActive || out_.state == HostState::kSafeStop;

@@ -90,13 +90,24 @@ using LatchedReels = std::uint64_t;
 enum class RtOp : std::uint8_t { kEStop, kStop, kArm, kActivate, kReset, kClearFaults };
 
 // A hazard the real-time thread saw appear (for the event log and the tests).
+// Or, with readmitted_reels set, the end of a silence within the ride-through (not a hazard: the
+// reels were heard again, fault-free, and take their share of the wrench again).
 struct HazardEvent {
   std::int64_t stamp_ns{0};
   std::uint8_t platform{0};
   std::uint16_t hazards{0};  // the bits that appeared this cycle
   std::uint8_t host_state{0};
-  std::array<char, 96> text{};  // the controller's or the sequencer's reason, if any
+  std::array<char, 96> text{};       // the controller's or the sequencer's reason, if any
+  std::uint8_t readmitted_reels{0};  // bit = node; nonzero: a re-admission
+  std::uint32_t silent_cycles{0};    // how long the re-admitted reels were silent
+  std::uint64_t readmissions{0};     // the platform's re-admissions so far
 };
+
+// SafetyEvent.code of a re-admission (a bit above every hazard bit; severity warning, reel = its
+// node or 255 when several came back together).
+inline constexpr std::uint16_t kEventReelReadmitted = 0x8000U;
+// "platform 0: reel 2 silent 9 cycles, heard again: re-admitted (1 so far)" (reels 2+5 when several).
+[[nodiscard]] std::string describe_readmission(const HazardEvent& e);
 
 class Bridge {
  public:

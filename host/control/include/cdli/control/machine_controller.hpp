@@ -116,8 +116,11 @@ struct PlatformReport {
   bool setpoints_sent{false};
   Tensions setpoints_N{Tensions::Zero()};  // what went out this cycle
   std::uint8_t equality_cables{0};
-  std::uint32_t silent_run{0};              // consecutive cycles with a reel silent
-  std::uint64_t reel_silent_recoveries{0};  // silences that ended within the ride-through
+  std::uint32_t silent_run{0};               // consecutive cycles with a reel silent
+  std::uint64_t reel_silent_recoveries{0};   // silences that ended within the ride-through
+  std::uint8_t silent_reels{0};              // the reels silent in the current run (bit = node)
+  std::uint8_t readmitted_reels{0};          // the last re-admission's reels (bit = node)
+  std::uint32_t readmitted_after_cycles{0};  // how long that silence lasted, in cycles
 };
 
 struct MachineOutputs {
