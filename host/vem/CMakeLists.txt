@@ -10,6 +10,7 @@ add_library(cdli_vem STATIC
   src/scene.cpp
   src/collision.cpp
   src/vem.cpp
+  src/pose_source.cpp
 )
 target_include_directories(cdli_vem PUBLIC include)
 target_link_libraries(cdli_vem PUBLIC cdli_haptics Eigen3::Eigen PRIVATE yaml-cpp PkgConfig::ODE)

@@ -16,6 +16,7 @@
 #include "ContactSet.h"
 #include "alloc_counter.hpp"
 #include "cdli/haptics/contact_dds.hpp"
+#include "cdli/vem/pose_source.hpp"
 #include "common.hpp"
 
 using cdli::testing::g_allocs;
@@ -614,4 +615,47 @@ TEST(Vem, GivenASoleTiltedAcrossTheSlopesTopEdgeAndRolledThenItsSetSpansTheSoleN
       EXPECT_TRUE(left && right) << "roll " << roll << " share " << share;
     }
   }
+}
+
+// The poses the live VEM queries with (cdli-vem, from the bridge's PlatformState): GIVEN a
+// platform tracked in ACTIVE WHEN the machine goes SAFE_STOP (the other platform's stop) THEN
+// the VEM keeps using the bridge's pose of this one, which still carries the walker (before:
+// the home pose, so a foot on a stair tread lost its floor and fell); before the first ACTIVE and
+// after a reset it is the fixture's home pose; a non-rotation is refused and the last pose kept.
+TEST(PoseSource, TrackedPlatformKeepsTheBridgesPoseThroughSafeStopAndEStopHomeBeforeActive) {
+  std::array<Eigen::Isometry3d, 2> home{Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity()};
+  home[0].translation() = Vec3(0.0, 0.1, 0.6);
+  home[1].translation() = Vec3(0.0, -0.1, 0.6);
+  PoseSource ps(home);
+  const Eigen::Quaterniond tilt(Eigen::AngleAxisd(0.1, Vec3::UnitY()));
+  const Vec3 on_stair(0.3, -0.17, 0.85);
+  constexpr std::uint8_t kBoot = 0, kReady = 2, kArmed = 3, kActive = 4, kSafeStop = 5, kEStop = 6;
+  for (const std::uint8_t s : {kBoot, kReady, kArmed}) {
+    ASSERT_TRUE(ps.update(1, s, on_stair, tilt));
+    EXPECT_FALSE(ps.tracked(1));
+    EXPECT_TRUE(ps.lab_from_PF()[1].isApprox(home[1])) << "state " << int(s);
+  }
+  ASSERT_TRUE(ps.update(1, kActive, on_stair, tilt));
+  EXPECT_TRUE(ps.tracked(1));
+  EXPECT_TRUE(ps.lab_from_PF()[1].translation().isApprox(on_stair));
+  EXPECT_TRUE(ps.lab_from_PF()[1].linear().isApprox(tilt.toRotationMatrix()));
+  const Vec3 lower(0.31, -0.17, 0.84);
+  for (const std::uint8_t s : {kSafeStop, kEStop}) {
+    ASSERT_TRUE(ps.update(1, s, lower, tilt));
+    EXPECT_TRUE(ps.tracked(1));
+    EXPECT_TRUE(ps.lab_from_PF()[1].translation().isApprox(lower)) << "state " << int(s);
+  }
+  // The other platform, never ACTIVE, stays at its home pose meanwhile.
+  ASSERT_TRUE(ps.update(0, kSafeStop, on_stair, tilt));
+  EXPECT_FALSE(ps.tracked(0));
+  EXPECT_TRUE(ps.lab_from_PF()[0].isApprox(home[0]));
+  // A broken sample is refused and the last pose kept; a bad index too.
+  EXPECT_FALSE(ps.update(1, kSafeStop, Vec3(NAN, 0.0, 0.8), tilt));
+  EXPECT_FALSE(ps.update(1, kSafeStop, lower, Eigen::Quaterniond(0.0, 0.0, 0.0, 0.0)));
+  EXPECT_FALSE(ps.update(2, kActive, lower, tilt));
+  EXPECT_TRUE(ps.lab_from_PF()[1].translation().isApprox(lower));
+  // A reset and a new sequence: the fixture again until ACTIVE.
+  ASSERT_TRUE(ps.update(1, kReady, lower, tilt));
+  EXPECT_FALSE(ps.tracked(1));
+  EXPECT_TRUE(ps.lab_from_PF()[1].isApprox(home[1]));
 }

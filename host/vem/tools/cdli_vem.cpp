@@ -20,6 +20,7 @@
 #include "cdli/haptics/contact_dds.hpp"
 #include "cdli/mechanics/geometry.hpp"
 #include "cdli/rt/periodic.hpp"
+#include "cdli/vem/pose_source.hpp"
 #include "cdli/vem/vem.hpp"
 
 namespace {
@@ -45,8 +46,6 @@ bool number(const char* s, double& out) {
   out = std::strtod(s, &end);
   return end != s && *end == '\0' && std::isfinite(out);
 }
-
-constexpr std::uint8_t kHostActive = 4U;  // control::HostState::kActive
 
 }  // namespace
 
@@ -138,12 +137,14 @@ int main(int argc, char** argv) {
   (void)sigaction(SIGINT, &sa, nullptr);
   (void)sigaction(SIGTERM, &sa, nullptr);
 
-  std::array<Eigen::Isometry3d, 2> lab_from_PF;
+  std::array<Eigen::Isometry3d, 2> home;
   for (std::size_t k = 0; k < 2; ++k) {
-    lab_from_PF[k] = Eigen::Isometry3d::Identity();
-    lab_from_PF[k].linear() = machine.platform[k].home.Q;
-    lab_from_PF[k].translation() = machine.platform[k].home.p;
+    home[k] = Eigen::Isometry3d::Identity();
+    home[k].linear() = machine.platform[k].home.Q;
+    home[k].translation() = machine.platform[k].home.p;
   }
+  cdli::vem::PoseSource poses(home);
+  std::uint64_t bad_poses = 0U;
   Eigen::Isometry3d world_from_lab = Eigen::Isometry3d::Identity();
   std::array<std::uint8_t, 2> host_state{};
   std::array<cdli_msg_PlatformState, 8> ps{};
@@ -169,21 +170,8 @@ int main(int argc, char** argv) {
       if (s.platform > 1U) continue;
       ++states;
       host_state[s.platform] = s.host_state;
-      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      if (s.host_state == kHostActive) {
-        const Eigen::Quaterniond q(s.q_wxyz[0], s.q_wxyz[1], s.q_wxyz[2], s.q_wxyz[3]);
-        const double qn = q.norm();
-        if (std::isfinite(qn) && qn > 0.5 && std::isfinite(s.p_m.x + s.p_m.y + s.p_m.z)) {
-          T.linear() = q.normalized().toRotationMatrix();
-          T.translation() = cdli::vem::Vec3(s.p_m.x, s.p_m.y, s.p_m.z);
-          lab_from_PF[s.platform] = T;
-        }
-      } else {
-        // Before ACTIVE the bridge's pose is not yet tracked: the platform is at its home pose.
-        T.linear() = machine.platform[s.platform].home.Q;
-        T.translation() = machine.platform[s.platform].home.p;
-        lab_from_PF[s.platform] = T;
-      }
+      const Eigen::Quaterniond q(s.q_wxyz[0], s.q_wxyz[1], s.q_wxyz[2], s.q_wxyz[3]);
+      if (!poses.update(s.platform, s.host_state, cdli::vem::Vec3(s.p_m.x, s.p_m.y, s.p_m.z), q)) ++bad_poses;
       if (s.platform == 0U) {
         Eigen::Isometry3d W = Eigen::Isometry3d::Identity();
         bool finite = true;
@@ -195,7 +183,7 @@ int main(int argc, char** argv) {
         if (finite) world_from_lab = W;
       }
     }
-    const cdli::vem::VemOutput& o = vem.step(now, lab_from_PF, world_from_lab * scene_from_world);
+    const cdli::vem::VemOutput& o = vem.step(now, poses.lab_from_PF(), world_from_lab * scene_from_world);
     for (std::size_t f = 0; f < 2; ++f) {
       if (!o.send[f]) continue;
       cdli_haptics_msg_ContactSet w{};
@@ -212,12 +200,13 @@ int main(int argc, char** argv) {
       const cdli::vem::VemStats& st = vem.stats();
       std::printf(
           "cdli-vem: %.0f samples/s, full %llu/%llu heartbeats %llu/%llu quiet %llu/%llu, %d/%d points, host %u/%u, "
-          "%llu states, %llu write failures\n",
+          "%llu states (%llu poses refused), %llu write failures\n",
           static_cast<double>(written - last_written) / dt, static_cast<unsigned long long>(st.full[0]),
           static_cast<unsigned long long>(st.full[1]), static_cast<unsigned long long>(st.heartbeats[0]),
           static_cast<unsigned long long>(st.heartbeats[1]), static_cast<unsigned long long>(st.quiet[0]),
           static_cast<unsigned long long>(st.quiet[1]), o.current[0].count, o.current[1].count, host_state[0],
-          host_state[1], static_cast<unsigned long long>(states), static_cast<unsigned long long>(write_fail));
+          host_state[1], static_cast<unsigned long long>(states), static_cast<unsigned long long>(bad_poses),
+          static_cast<unsigned long long>(write_fail));
       std::fflush(stdout);
       last_written = written;
     }
