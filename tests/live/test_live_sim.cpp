@@ -413,3 +413,35 @@ TEST(LiveSimCore, TheFlightRecorderFreezesShortlyAfterTheFirstStop) {
   EXPECT_NEAR(ts.back() - ts[static_cast<std::size_t>(first_stop)], 0.009, 1e-6);
   EXPECT_LT(ts.back(), 0.095);  // not the 160 ms of the run's end
 }
+
+// The plant time owed after overruns is paid back a tick per wake-up, not in one burst on the
+// reels' last commands; beyond the bound (4 ms) it is dropped and counted. Oracle: the ticks run
+// plus the ticks dropped equal the deadlines skipped, and no wake-up runs more than per_tick extra.
+TEST(LiveSimCatchUp, AnOverrunIsPaidBackATickPerWakeUpAndBeyondTheBoundItIsDroppedAndCounted) {
+  live::CatchUp c;
+  c.max_owed = 20U;
+  c.per_tick = 1U;
+  EXPECT_EQ(c.take(0U), 0);                                   // on time: nothing owed
+  EXPECT_EQ(c.take(5U), 1);                                   // an overrun of 5 ticks: one now ...
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(c.take(5U), 1) << i;  // ... and one per wake-up after it
+  EXPECT_EQ(c.take(5U), 0);
+  EXPECT_EQ(c.dropped, 0U);
+  // A 50-tick stall: 20 owed at most, 30 dropped; a new overrun while paying adds to the debt.
+  std::uint64_t ran = 0U;
+  std::uint64_t skipped = 55U;
+  int most = 0;
+  for (int i = 0; i < 40; ++i) {
+    if (i == 3) skipped += 2U;
+    const int n = c.take(skipped);
+    most = std::max(most, n);
+    ran += static_cast<std::uint64_t>(n);
+  }
+  EXPECT_EQ(most, 1);
+  EXPECT_EQ(c.dropped, 30U);
+  EXPECT_EQ(ran + c.dropped, 52U);
+  EXPECT_EQ(c.owed, 0U);
+  // Several per wake-up when asked (--catch-up-per-tick).
+  c.per_tick = 4U;
+  EXPECT_EQ(c.take(skipped + 6U), 4);
+  EXPECT_EQ(c.take(skipped + 6U), 2);
+}

@@ -3,7 +3,8 @@
 // buses as the F/T and IMU nodes (docs/live.md).
 //   cdli-sim (--udp-base PORT | --buses L0,L1,R0,R1) [--hil INSTANCE] [--config FILE] [--scene FILE]
 //            [--gait FILE | --gait-speed V [--cadence C] [--mass KG]] [--walk-from-s S]
-//            [--fixture hold|active] [--plant-step-us US] [--tick-us US] [--sync-boards-us US] [--stale-reel-ms MS]
+//            [--fixture hold|active] [--plant-step-us US] [--tick-us US] [--catch-up-per-tick N] [--sync-boards-us US]
+//            [--stale-reel-ms MS]
 //            [--seed N] [--no-noise]
 //            [--cmd FIFO] [--fault SPEC]... [--no-dds] [--domain N] [--machine NAME]
 //            [--fifo PRIO] [--cpu N] [--no-mlock] [--run-for-s S] [--status-every-s S]
@@ -44,7 +45,8 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "usage: cdli-sim (--udp-base PORT | --buses L0,L1,R0,R1) [--hil INSTANCE] [--config FILE]\n"
                "                [--scene FILE] [--gait FILE | --gait-speed V [--cadence C] [--mass KG]]\n"
-               "                [--walk-from-s S] [--fixture hold|active] [--plant-step-us US] [--tick-us US]\n"
+               "                [--walk-from-s S] [--fixture hold|active] [--plant-step-us US] [--tick-us US] "
+               "[--catch-up-per-tick N]\n"
                "                [--sync-boards-us US] [--recorder FILE [--recorder-ms MS]] [--stale-reel-ms MS] "
                "[--seed N] [--no-noise] [--cmd FIFO] [--fault SPEC]...\n"
                "                [--no-dds] [--domain N] [--machine NAME] [--fifo PRIO] [--cpu N] [--no-mlock]\n"
@@ -83,6 +85,7 @@ int main(int argc, char** argv) {
   rtreq.fifo_priority = 70;  // below the bridge (80), above the reels (50): the plant feeds both
   double run_for_s = 0.0;
   double status_every_s = 1.0;
+  std::uint64_t catch_up_per_tick = 1U;  // --catch-up-per-tick: extra ticks per wake-up after an overrun
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
@@ -133,6 +136,9 @@ int main(int argc, char** argv) {
     } else if (a == "--plant-step-us") {
       if (!need(d)) return usage("--plant-step-us needs a number");
       cfg.plant_step_s = d * 1e-6;
+    } else if (a == "--catch-up-per-tick") {
+      if (!need(d) || d < 1.0 || d > 20.0) return usage("--catch-up-per-tick needs a count of 1..20");
+      catch_up_per_tick = static_cast<std::uint64_t>(std::lround(d));
     } else if (a == "--tick-us") {
       if (!need(d)) return usage("--tick-us needs a number");
       cfg.tick_us = std::lround(d);
@@ -209,26 +215,26 @@ int main(int argc, char** argv) {
 
   std::atomic<bool> stop{false};
   const std::int64_t tick_ns = static_cast<std::int64_t>(cfg.tick_us) * 1000;
-  // The catch-up after an overrun is bounded to 4 ms of plant at once.
-  const auto max_catch_up = static_cast<std::uint64_t>(4000L / std::max(1L, cfg.tick_us));
+  // After an overrun: at most 4 ms of plant owed, paid back catch_up_per_tick ticks per wake-up
+  // (live_sim.hpp, CatchUp).
+  cdli::live::CatchUp catch_up;
+  catch_up.max_owed = static_cast<std::uint64_t>(4000L / std::max(1L, cfg.tick_us));
+  catch_up.per_tick = catch_up_per_tick;
   cdli::rt::CycleStats stats(tick_ns, 0.05, 500U);
   std::atomic<bool> rt_reported{false};
   cdli::rt::RtReport rt_report;
 
-  // The real-time thread: 1 ms ticks on absolute deadlines; after an overrun the plant runs the
-  // missed milliseconds (up to 4 at once) so that simulated time keeps up with the wall clock.
+  // The real-time thread: tick_us ticks on absolute deadlines; after an overrun the plant pays the
+  // missed ticks back a few per wake-up, so that simulated time keeps up with the wall clock.
   std::thread rt_thread([&] {
     rt_report = cdli::rt::setup_current_thread(rtreq);
     rt_reported.store(true);
     cdli::rt::PeriodicTimer timer(tick_ns);
     timer.start(cdli::rt::mono_ns());
-    std::uint64_t skipped_seen = 0U;
     while (!stop.load(std::memory_order_relaxed)) {
       const std::int64_t wake = timer.wait();
       const std::uint64_t sk = timer.skipped();
-      const auto catch_up = static_cast<int>(std::min<std::uint64_t>(sk - skipped_seen, max_catch_up));
-      skipped_seen = sk;
-      sim->tick(wake, catch_up);
+      sim->tick(wake, catch_up.take(sk));
       stats.record(wake, cdli::rt::mono_ns(), sk);
     }
   });
@@ -375,11 +381,12 @@ int main(int argc, char** argv) {
   (void)sim->status(st);
   std::printf(
       "cdli-sim: %llu ticks of %ld us (%.1f s simulated), plant %.0f Hz, tick compute p50 %.0f us p99 %.0f us p99.9 "
-      "%.0f us max %.0f us, %.3f %% outside +-5 %%, %llu deadlines skipped, %llu catch-up ticks, synchronous boards: "
-      "%llu ticks, %llu unanswered in time\n",
+      "%.0f us max %.0f us, %.3f %% outside +-5 %%, %llu deadlines skipped, %llu catch-up ticks (%llu more "
+      "dropped: simulated time slipped), synchronous boards: %llu ticks, %llu unanswered in time\n",
       static_cast<unsigned long long>(s.cycles), cfg.tick_us, st.sim_time_s, 1.0 / cfg.plant_step_s, s.compute_p50_us,
       s.compute_p99_us, s.compute_p999_us, s.compute_max_us, 100.0 * s.miss_rate(),
       static_cast<unsigned long long>(s.skipped), static_cast<unsigned long long>(st.lag_ticks),
-      static_cast<unsigned long long>(st.sync_ticks), static_cast<unsigned long long>(st.sync_timeouts));
+      static_cast<unsigned long long>(catch_up.dropped), static_cast<unsigned long long>(st.sync_ticks),
+      static_cast<unsigned long long>(st.sync_timeouts));
   return 0;
 }

@@ -92,6 +92,33 @@ struct SimStatus {
   std::array<float, 3> avatar_m{};
 };
 
+// The plant time owed after overruns, and how it is paid back. Paid at once, an overrun of a few
+// ms ran that much plant in one burst on the reels' last commands: open loop, while a reel's 1 kHz
+// tension loop expects its command to act within a period, so the burst itself shook the cables
+// (reels latched tension collapses; each burst also overran the next deadlines). Spread out, the
+// reels answer between the bites. At most max_owed ticks are owed (beyond, simulated time slips
+// behind the wall clock and the ticks are counted as dropped); each wake-up pays at most per_tick.
+struct CatchUp {
+  std::uint64_t max_owed{20U};
+  std::uint64_t per_tick{1U};
+  std::uint64_t seen{0U};
+  std::uint64_t owed{0U};
+  std::uint64_t dropped{0U};
+  // skipped_total: the timer's skipped deadlines so far. Returns the extra ticks to run now.
+  [[nodiscard]] int take(std::uint64_t skipped_total) {
+    const std::uint64_t fresh = skipped_total >= seen ? skipped_total - seen : 0U;
+    seen = skipped_total;
+    owed += fresh;
+    if (owed > max_owed) {
+      dropped += owed - max_owed;
+      owed = max_owed;
+    }
+    const std::uint64_t now = owed < per_tick ? owed : per_tick;
+    owed -= now;
+    return static_cast<int>(now);
+  }
+};
+
 // The bridge's view handed to tick() (the soft side fills it from DDS PlatformState).
 struct HostView {
   std::array<std::uint8_t, 2> host_state{};                                   // control::HostState
