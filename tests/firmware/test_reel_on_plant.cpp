@@ -223,12 +223,14 @@ double equivalent_damping_Nspm(double hz, double amp_m, bool seed_era_gains, std
 }  // namespace
 
 // GIVEN the reel tracking a constant tension WHEN the platform sways the cable's far end at
-// 2-40 Hz, 0.2 and 2 mm THEN the reel absorbs energy at every frequency: it is a passive port,
-// so eight of them cannot drive a platform's oscillation. The seed-era feed-forward fails this
-// (its friction and inertia compensation act on speed and acceleration estimates that lag by a
+// 2-40 Hz, 0.2 and 2 mm, and at 60-150 Hz, 0.2 mm (past the unloaded platform's cable modes,
+// 80-90 Hz: 3 kg on eight ~100 kN/m cables; 2 mm there is beyond the over-acceleration limit) THEN the reel absorbs
+// energy at every frequency: it is a passive port, so eight of them cannot drive a platform's oscillation. The seed-era
+// feed-forward fails this (its friction and inertia compensation act on speed and acceleration estimates that lag by a
 // 30 Hz triple pole): the check can fail, and did (the pitch oscillation of the loaded platform).
 FWTEST(ReelOnPlant, AgainstASwayingFarEndTheTrackingReelIsPassiveAtEveryFrequency) {
   const double hzs[] = {2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 40.0};
+  const double high_hzs[] = {60.0, 90.0, 120.0, 150.0};
   const double amps_m[] = {0.0002, 0.002};
   double worst_Nspm = 1e9;
   for (const double a : amps_m) {
@@ -249,6 +251,14 @@ FWTEST(ReelOnPlant, AgainstASwayingFarEndTheTrackingReelIsPassiveAtEveryFrequenc
     for (const double f : hzs) {
       const double c = equivalent_damping_Nspm(f, a, false, 1000U);
       linux_worst_Nspm = (c < linux_worst_Nspm) ? c : linux_worst_Nspm;
+    }
+  }
+  const std::uint32_t periods_us[] = {200U, 1000U};
+  for (const std::uint32_t per : periods_us) {
+    for (const double f : high_hzs) {
+      const double c = equivalent_damping_Nspm(f, 0.0002, false, per);
+      double& worst = per == 200U ? worst_Nspm : linux_worst_Nspm;
+      worst = (c < worst) ? c : worst;
     }
   }
   FW_NOTE("worst_equivalent_damping_Nspm", worst_Nspm);
