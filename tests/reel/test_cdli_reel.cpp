@@ -36,7 +36,7 @@ double now_s() {
 struct ReelProcess {
   pid_t pid{-1};
   std::string nvm;
-  ReelProcess(const std::string& bus, int node, const std::string& hil = "") {
+  ReelProcess(const std::string& bus, int node, const std::string& hil = "", const std::string& period_us = "") {
     nvm = "/tmp/cdli-test-reel-" + std::to_string(getpid()) + "-" + std::to_string(node) + ".nvm";
     (void)unlink(nvm.c_str());
     // A long emulated IWDG: the tests exercise the protocol, and a loaded CI machine can stall a
@@ -46,6 +46,10 @@ struct ReelProcess {
     if (!hil.empty()) {
       args.push_back("--hil");
       args.push_back(hil);
+    }
+    if (!period_us.empty()) {
+      args.push_back("--period-us");
+      args.push_back(period_us);
     }
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
@@ -345,4 +349,57 @@ TEST(CdliReel, SynchronousHilBoardRunsOnTheSimulatorsTickAndAnswersEachOne) {
   EXPECT_GE(own, 150U);
   EXPECT_LE(own, 210U);
   EXPECT_EQ(reel.stop(), 0);
+}
+
+// The Linux board's control period is configuration (`--period-us`, default 1000): GIVEN a
+// simulator-side HIL region WHEN one reel runs at the default and one at 500 us for the same
+// time THEN the second ticks about twice as often (the slot's tick counter is the oracle); a
+// period outside 200..10000 us is refused at start with the usage, not run.
+TEST(CdliReel, ControlPeriodIsConfigurationAndTheSlotsTickCounterFollowsIt) {
+  const std::string inst = "p" + std::to_string(getpid());
+  SimRegion sim(inst);
+  ASSERT_NE(sim.region, nullptr);
+  board::HilRegion* region = sim.region;
+  const board::HilSensors s = healthy_sensors();
+  board::seqlock_write(region->slot[1].sensors_seq, region->slot[1].sensors, s);
+  board::seqlock_write(region->slot[2].sensors_seq, region->slot[2].sensors, s);
+  const std::string bus = unique_bus();
+  auto port = can::open_port(bus);
+  ASSERT_TRUE(port.port) << port.error;
+  ReelProcess slow(bus, 1, inst);
+  ReelProcess fast(bus, 2, inst, "500");
+  ASSERT_GT(slow.pid, 0);
+  ASSERT_GT(fast.pid, 0);
+  auto tick = [&](int slot) {
+    board::HilActuators a{};
+    (void)board::seqlock_read(region->slot[slot].actuators_seq, region->slot[slot].actuators, a);
+    return a.tick;
+  };
+  const double t_up = now_s();
+  while ((tick(1) == 0U || tick(2) == 0U) && now_s() - t_up < 5.0) usleep(1000);
+  ASSERT_GT(tick(1), 0U);
+  ASSERT_GT(tick(2), 0U);
+  const std::uint32_t s0 = tick(1);
+  const std::uint32_t f0 = tick(2);
+  const double t0 = now_s();
+  usleep(500000);
+  const double dt = now_s() - t0;
+  const double slow_hz = static_cast<double>(tick(1) - s0) / dt;
+  const double fast_hz = static_cast<double>(tick(2) - f0) / dt;
+  std::printf("[ reel ] --period-us 1000: %.0f ticks/s, 500: %.0f ticks/s\n", slow_hz, fast_hz);
+  EXPECT_GT(slow_hz, 600.0);
+  EXPECT_LT(slow_hz, 1100.0);
+  EXPECT_GT(fast_hz / slow_hz, 1.6);
+  EXPECT_LT(fast_hz, 2100.0);
+  EXPECT_EQ(slow.stop(), 0);
+  EXPECT_EQ(fast.stop(), 0);
+
+  for (const char* bad : {"50", "20000", "abc"}) {
+    ReelProcess refused(bus, 3, inst, bad);
+    ASSERT_GT(refused.pid, 0);
+    int st = 0;
+    ASSERT_EQ(waitpid(refused.pid, &st, 0), refused.pid);
+    refused.pid = -1;
+    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 2) << "--period-us " << bad;
+  }
 }

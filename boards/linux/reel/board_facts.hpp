@@ -23,4 +23,9 @@ inline constexpr fw::hal::BoardFacts kFacts{
     20.0F,    // budget_scale: a hosted, preemptible process
 };
 
+// The control periods a Linux board accepts (`cdli-reel --period-us`): the simulator's plant step
+// is 100 us, and 10 ms is 100 Hz.
+inline constexpr std::uint32_t kMinControlPeriodUs = 200U;
+inline constexpr std::uint32_t kMaxControlPeriodUs = 10000U;
+
 }  // namespace cdli::board::linux_board

@@ -87,6 +87,17 @@ LinuxBoard::~LinuxBoard() {
 }
 
 std::string LinuxBoard::open(const LinuxBoardOptions& opt) {
+  if ((opt.control_period_us < linux_board::kMinControlPeriodUs) ||
+      (opt.control_period_us > linux_board::kMaxControlPeriodUs)) {
+    return "the control period " + std::to_string(opt.control_period_us) + " us is outside " +
+           std::to_string(linux_board::kMinControlPeriodUs) + ".." + std::to_string(linux_board::kMaxControlPeriodUs) +
+           " us";
+  }
+  facts_ = linux_board::kFacts;
+  facts_.control_period_us = opt.control_period_us;
+  const std::uint32_t trip_us = linux_board::kFacts.period_trip_count * linux_board::kFacts.control_period_us;
+  const std::uint32_t trips = (trip_us + opt.control_period_us - 1U) / opt.control_period_us;
+  facts_.period_trip_count = static_cast<std::uint16_t>(trips < 0xFFFFU ? trips : 0xFFFFU);
   auto port = can::open_port(opt.bus);
   if (!port.port) {
     return port.error;
@@ -144,7 +155,7 @@ std::string LinuxBoard::open(const LinuxBoardOptions& opt) {
   before_poll(0.0);
 
   hal_ = std::make_unique<fw::hal::Hal>(
-      fw::hal::Hal{clock_, *can_, adc_, enc_, motor_, wd_, storage_, reset_, estop_, linux_board::kFacts});
+      fw::hal::Hal{clock_, *can_, adc_, enc_, motor_, wd_, storage_, reset_, estop_, facts_});
   watchdog_ms_ = opt.watchdog_ms;
   wd_.kick();
   wd_thread_ = std::thread([this] { watchdog_loop(); });

@@ -26,6 +26,10 @@ struct LinuxBoardOptions {
   std::uint32_t hil_index{0U};  // slot index, platform * 8 + node
   std::uint32_t watchdog_ms{100U};
   double plant_far_end_m{2.5};  // built-in plant: distance drum exit -> attachment point
+  // The control period (board_facts.hpp's by default). The loop-timing trip keeps its time:
+  // period_trip_count of the default period, so a faster loop trips on the same 10 ms of late
+  // periods, not on a shorter stretch.
+  std::uint32_t control_period_us{linux_board::kFacts.control_period_us};
 };
 
 class LinuxBoard final {
@@ -38,6 +42,7 @@ class LinuxBoard final {
   // Opens every resource; on failure returns a message naming what and how to fix it.
   [[nodiscard]] std::string open(const LinuxBoardOptions& opt);
   [[nodiscard]] fw::hal::Hal& hal() { return *hal_; }
+  [[nodiscard]] const fw::hal::BoardFacts& facts() const { return facts_; }
 
   // Before each controller pass: bring the sensors up to date (steps the built-in plant by the
   // measured dt, or reads the HIL slot). After it: publish the actuators.
@@ -146,6 +151,7 @@ class LinuxBoard final {
   Reset reset_{};
   EStop estop_{};
   std::unique_ptr<can::CanPort> can_;
+  fw::hal::BoardFacts facts_{linux_board::kFacts};
   std::unique_ptr<fw::hal::Hal> hal_;
   std::unique_ptr<plant::ReelPlant> plant_;
   HilRegion* hil_{nullptr};

@@ -42,13 +42,14 @@ int usage(const char* why) {
       stderr,
       "cdli-reel: %s\n"
       "usage: cdli-reel --node N --bus <port> [--platform P] [--params FILE] [--hil INSTANCE]\n"
-      "                 [--epoch E] [--run-for-s S] [--watchdog-ms MS] [--provision]\n"
+      "                 [--epoch E] [--run-for-s S] [--watchdog-ms MS] [--period-us US] [--provision]\n"
       "  --provision     write the default parameter set (with its CRC) to the params file and exit\n"
       "  --node N        0..7, the reel's index on its platform (setpoint slot, CAN ID offset)\n"
       "  --bus PORT      socketcan:can0 | udp:239.255.0.1:47000 | mem:NAME\n"
       "  --platform P    0 left (default), 1 right\n"
       "  --params FILE   non-volatile parameter file (default /tmp/cdli-reel-P-N.nvm)\n"
-      "  --hil INSTANCE  sensors/actuators from the simulator's /cdli-hil-INSTANCE (default: built-in plant)\n",
+      "  --hil INSTANCE  sensors/actuators from the simulator's /cdli-hil-INSTANCE (default: built-in plant)\n"
+      "  --period-us US  the control period, 200..10000 (default 1000); --provision derives the gains for it\n",
       why);
   return 2;
 }
@@ -113,6 +114,9 @@ int main(int argc, char** argv) {
       ok = parse_u32(v, 86400U, run_for_s);
     else if (a == "--watchdog-ms")
       ok = parse_u32(v, 10000U, opt.watchdog_ms);
+    else if (a == "--period-us")
+      ok = parse_u32(v, cdli::board::linux_board::kMaxControlPeriodUs, opt.control_period_us) &&
+           (opt.control_period_us >= cdli::board::linux_board::kMinControlPeriodUs);
     else
       return usage("unknown option");
     if (!ok) return usage("bad value for an option");
@@ -189,7 +193,7 @@ int main(int argc, char** argv) {
   // From here on the core must not allocate: any allocation aborts the process.
   cdli::board::alloc_guard::arm(cdli::board::alloc_guard::Mode::kAbort);
 
-  const long period_ns = static_cast<long>(cdli::board::linux_board::kFacts.control_period_us) * 1000L;
+  const long period_ns = static_cast<long>(board.facts().control_period_us) * 1000L;
   timespec start{};
   (void)clock_gettime(CLOCK_MONOTONIC, &start);
   timespec next = start;

@@ -37,13 +37,16 @@ class FlashFile final : public fw::hal::Storage {
 
 }  // namespace
 
-std::string provision_reel_params(const std::string& path, const mech::Machine& machine) {
+std::string provision_reel_params(const std::string& path, const mech::Machine& machine,
+                                  std::uint32_t control_period_us) {
+  const std::uint32_t period_us =
+      control_period_us != 0U ? control_period_us : board::linux_board::kFacts.control_period_us;
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return "cannot create the reel parameter file " + path + ": " + std::strerror(errno);
   FlashFile flash(fd);
   fw::ParamStore ps(flash, fw::kReelParamsVersion);
   fw::ReelParams p{};
-  p.control = fw::default_control_params(1.0e6F / static_cast<float>(board::linux_board::kFacts.control_period_us));
+  p.control = fw::default_control_params(1.0e6F / static_cast<float>(period_us));
   p.safety.tension_min_N = static_cast<float>(machine.tension_min_N);
   p.safety.tension_max_N = static_cast<float>(machine.tension_max_N);
   p.pretension_N = static_cast<float>(machine.tension_min_N);

@@ -73,7 +73,7 @@ int usage(const char* why) {
                "usage: cdli-launch [--run-dir DIR] [--udp-base PORT] [--hil INSTANCE] [--duration-s S] [--grace-s S]\n"
                "                   [--scene FILE] [--gait FILE | --gait-speed V] [--fixture hold|active] [--no-vem]\n"
                "                   [--no-auto-arm | --arm-only] [--auto-clear | --no-auto-clear] [--no-restart]\n"
-               "                   [--sync-boards]"
+               "                   [--sync-boards] [--reel-period-us US]\n"
                "                   [--dashboard PATH | --no-dashboard]\n"
                "                   [--dashboard-port N] [--status-every-s S]\n"
                "                   [--sim-arg ARG]... [--bridge-arg ARG]...\n");
@@ -189,6 +189,8 @@ int main(int argc, char** argv) {
   bool auto_arm = true;
   bool restart = true;
   bool sync_boards = false;  // --sync-boards: the reels run on the simulator's tick (hil_slot.hpp)
+  // --reel-period-us: every cdli-reel's control period, its gains and the bridge's matched loops.
+  std::uint32_t reel_period_us = cdli::board::linux_board::kFacts.control_period_us;
   bool arm_only = false;
   // With --auto-arm or --arm-only (or --auto-clear) the launcher is the operator: reels the
   // bridge's self-test finds latched at start are cleared by it through the operator's ClearFaults
@@ -255,6 +257,13 @@ int main(int argc, char** argv) {
       restart = false;
     } else if (a == "--sync-boards") {
       sync_boards = true;
+    } else if (a == "--reel-period-us" && has) {
+      double us = 0.0;
+      if (!number(argv[++i], us) || us < cdli::board::linux_board::kMinControlPeriodUs ||
+          us > cdli::board::linux_board::kMaxControlPeriodUs || 1000000.0 / us != std::floor(1000000.0 / us)) {
+        return usage("--reel-period-us must be 200..10000 us and divide a second");
+      }
+      reel_period_us = static_cast<std::uint32_t>(us);
     } else if (a == "--dashboard" && has) {
       dashboard = argv[++i];
     } else if (a == "--no-dashboard") {
@@ -301,7 +310,7 @@ int main(int argc, char** argv) {
     // (hil_slot.hpp). Not the default: on this 2-core machine the plant then waits for 16 processes
     // each millisecond and falls behind the wall clock (docs/live.md).
     sim.args.emplace_back("--sync-boards-us");
-    sim.args.push_back(std::to_string(cdli::board::linux_board::kFacts.control_period_us));
+    sim.args.push_back(std::to_string(reel_period_us));
   }
   sim.args.insert(sim.args.end(), sim_extra.begin(), sim_extra.end());
   sim.log = run_dir + "/sim.log";
@@ -316,11 +325,11 @@ int main(int argc, char** argv) {
         // cdli-reel's own --provision (fw::ReelParams{}: the MCU's 5 kHz gains).
         (void)std::remove(params.c_str());
         const std::string cmd = std::string(CDLI_REEL_BIN) + " --provision --node " + std::to_string(n) +
-                                " --platform " + std::to_string(p) + " --bus mem:provision --params " + params +
-                                " >/dev/null 2>&1";
+                                " --platform " + std::to_string(p) + " --period-us " + std::to_string(reel_period_us) +
+                                " --bus mem:provision --params " + params + " >/dev/null 2>&1";
         if (std::system(cmd.c_str()) != 0) perr = "cdli-reel --provision failed for " + params;
       } else {
-        perr = cdli::live::provision_reel_params(params, machine);
+        perr = cdli::live::provision_reel_params(params, machine, reel_period_us);
       }
       if (!perr.empty()) {
         std::fprintf(stderr, "cdli-launch: %s\n", perr.c_str());
@@ -336,7 +345,9 @@ int main(int argc, char** argv) {
                 "--params",
                 params,
                 "--watchdog-ms",
-                reel_watchdog_ms};
+                reel_watchdog_ms,
+                "--period-us",
+                std::to_string(reel_period_us)};
       if (sim_on) r.args.insert(r.args.end(), {"--hil", hil});
       r.log = run_dir + "/" + r.name + ".log";
       kids.push_back(r);
@@ -356,7 +367,7 @@ int main(int argc, char** argv) {
              std::to_string(domain), "--recorder", run_dir + "/bridge-recorder.csv"};
   // The reels' rate, so that the bridge matches its loops to their tension bandwidth.
   br.args.emplace_back("--reel-rate-hz");
-  br.args.push_back(std::to_string(1000000U / cdli::board::linux_board::kFacts.control_period_us));
+  br.args.push_back(std::to_string(1000000U / reel_period_us));
   if (auto_arm) br.args.emplace_back("--auto-arm");
   if (!sim_on) br.args.emplace_back("--no-sensors");  // no F/T or IMU node without the sim
   // The operator token: made here before the bridge starts, so that the launcher can sign the
