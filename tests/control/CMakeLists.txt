@@ -8,8 +8,9 @@ endif()
 
 foreach(t test_platform_controller test_reel_link)
   add_executable(ctl_${t} ${t}.cpp)
-  target_link_libraries(ctl_${t} PRIVATE cdli_control cdli_canport GTest::gtest_main)
-  target_include_directories(ctl_${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/boards/linux)
+  target_link_libraries(ctl_${t} PRIVATE cdli_control cdli_canport cdli_fw_core GTest::gtest_main)
+  target_include_directories(ctl_${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/boards/linux
+    ${CMAKE_SOURCE_DIR}/firmware)
   cdli_host(ctl_${t})
   if(CDLI_SANITIZE)
     target_compile_options(ctl_${t} PRIVATE -O1)

@@ -12,6 +12,7 @@
 #include "alloc_counter.hpp"
 #include "cdli/control/platform_controller.hpp"
 #include "common.hpp"
+#include "core/tension_control.hpp"
 
 using namespace cdli;
 using namespace cdli::control;
@@ -408,7 +409,7 @@ TEST(PlatformController, AllReelsStaleThenFresh_GivesNoVelocitySpikeAcrossTheGap
 // nothing changes; WHEN matched to the Linux boards' 1 kHz reels (324 rad/s) THEN the rotational
 // admittance's crossover scales with theirs (kp r^2, kd r, ki r^3: by hand) and nothing else;
 // a bandwidth that is not a positive number changes nothing.
-TEST(MatchReelBandwidth, TheRotationalAdmittanceScalesWithTheReelsCrossoverAndNothingElse) {
+TEST(MatchReelBandwidth, TheRotationalAdmittanceScalesWithTheReelsCrossoverAndTheOtdMarginWidensNothingElse) {
   const PlatformControllerConfig ref{};
   PlatformControllerConfig same = ref;
   match_reel_bandwidth(same, kReferenceReelBandwidth_rad_s);
@@ -418,6 +419,7 @@ TEST(MatchReelBandwidth, TheRotationalAdmittanceScalesWithTheReelsCrossoverAndNo
   EXPECT_EQ(same.haptics.gains.kp_pos, ref.haptics.gains.kp_pos);
   EXPECT_EQ(same.haptics.gains.kd_pos, ref.haptics.gains.kd_pos);
   EXPECT_EQ(same.haptics.gains.ki_pos, ref.haptics.gains.ki_pos);
+  EXPECT_EQ(same.otd_margin_N, ref.otd_margin_N);
   PlatformControllerConfig slow = ref;
   const double bw = 324.1;
   const double r = bw / (2.0 * 3.141592653589793 * 70.0);
@@ -433,4 +435,14 @@ TEST(MatchReelBandwidth, TheRotationalAdmittanceScalesWithTheReelsCrossoverAndNo
   // The crossover sqrt(kp / I) on any inertia scales by r.
   EXPECT_NEAR(std::sqrt(slow.haptics.gains.kp_pos(4) / ref.haptics.gains.kp_pos(4)), r, 1e-12);
   EXPECT_EQ(slow.hold_kd_Nm_s_rad, ref.hold_kd_Nm_s_rad);  // the hold is not the admittance
+  // The OTD's margin: doubled at the 1 kHz reels' bandwidth (the firmware's own figure), halfway
+  // between at the midpoint, and no more than doubled on slower reels.
+  EXPECT_NEAR(fw::tension_bandwidth_rad_s(1000.0F), kMarginDoubledBandwidth_rad_s, 1.0);
+  EXPECT_NEAR(slow.otd_margin_N, 2.0 * ref.otd_margin_N, 0.2);
+  PlatformControllerConfig mid = ref;
+  match_reel_bandwidth(mid, 0.5 * (kReferenceReelBandwidth_rad_s + kMarginDoubledBandwidth_rad_s));
+  EXPECT_NEAR(mid.otd_margin_N, 1.5 * ref.otd_margin_N, 1e-9);
+  PlatformControllerConfig slower = ref;
+  match_reel_bandwidth(slower, 100.0);
+  EXPECT_DOUBLE_EQ(slower.otd_margin_N, 2.0 * ref.otd_margin_N);
 }

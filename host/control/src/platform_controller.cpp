@@ -411,6 +411,9 @@ void match_reel_bandwidth(PlatformControllerConfig& c, double reel_bandwidth_rad
   g.kp_pos.tail<3>() *= r * r;
   g.kd_pos.tail<3>() *= r;
   g.ki_pos.tail<3>() *= r * r * r;
+  const double widen = (kReferenceReelBandwidth_rad_s - reel_bandwidth_rad_s) /
+                       (kReferenceReelBandwidth_rad_s - kMarginDoubledBandwidth_rad_s);
+  c.otd_margin_N *= 1.0 + std::clamp(widen, 0.0, 1.0);
 }
 
 }  // namespace cdli::control

@@ -115,7 +115,8 @@ struct PlatformControllerConfig {
   // tau_min (the lowest planned cables dip under the foot's impacts and the platform's fast
   // turns, the loops' RMS error is 5 N but their transients are tens), and the walk stopped at the
   // stairs on a slack cable. With 80 (a planned minimum of 110 N, 5 % of tau_max) 11 of 12 seeds
-  // walk the 60 s with every cable above 47 N (docs/sil.md).
+  // walk the 60 s with every cable above 47 N (docs/sil.md). Doubled on 1 kHz reels
+  // (match_reel_bandwidth).
   double otd_margin_N{80.0};
   double nominal_dt_s{1e-3};
   double max_dt_s{0.05};  // a longer measured period is not plausible
@@ -182,7 +183,14 @@ struct PlatformControllerConfig {
 // slack, and 0 of 12 SIL walks lasted the 60 s. This scales its crossover with the reels':
 // kp by r^2, kd by r, ki by r^3, r = reel / reference bandwidth, at most 1 (10 of 12 walk the
 // 60 s then; scaling the translational admittance too measured worse, 7 of 12; docs/control.md).
+// It also widens the OTD's margin over the tension limits, which is the room the reels' tracking
+// error needs: from otd_margin_N at the reference bandwidth to twice that at the 1 kHz reels'
+// 324 rad/s, linear in the bandwidth between, twice below. Measured in the SIL on 1 kHz reels,
+// seeds 1-24: with 80 N 19 walk the 60 s and the cables dip under tau_min on 21 of 24 (to 0 N on
+// 6); with 160 N 18-21 walk it and every walk that lasts keeps every cable above 58 N; with 148 N
+// 17; with 200 N 22, but two tilt out of the workspace at the first step (docs/control.md).
 inline constexpr double kReferenceReelBandwidth_rad_s = 2.0 * std::numbers::pi * 70.0;
+inline constexpr double kMarginDoubledBandwidth_rad_s = 324.0;  // fw::tension_bandwidth_rad_s(1000)
 void match_reel_bandwidth(PlatformControllerConfig& c, double reel_bandwidth_rad_s);
 
 struct PlatformOutputs {
