@@ -198,6 +198,32 @@ bool wait_for(Pred p, int timeout_ms) {
   return p();
 }
 
+// A bridge's options for the rig: its buses, no memory lock, no F/T or IMU node.
+bridge::BridgeOptions rig_options(const UdpMachine& m) {
+  bridge::BridgeOptions opt;
+  opt.config_path = mech::default_config_path();
+  opt.buses = m.buses;
+  opt.rt.lock_memory = false;
+  opt.control.require_sensors = false;
+  return opt;
+}
+
+// A new bridge on the rig's buses, its DDS side in a partition of the test's own (`name`),
+// watched by a SafetyEvent reader as the dashboard's. Empty on success, else what failed.
+std::string start_watched_bridge(const UdpMachine& m, const std::string& name, dds::Node& watcher, bridge::Bridge& br) {
+  dds::NodeOptions wo;
+  wo.machine = name;
+  std::string e = watcher.open(wo);
+  if (!e.empty()) return e;
+  if (watcher.reader(dds::Topic::kSafetyEvent) <= 0) return "no SafetyEvent reader";
+  bridge::BridgeOptions opt = rig_options(m);
+  opt.machine = name;
+  e = br.open(opt);
+  if (!e.empty()) return e;
+  br.start();
+  return {};
+}
+
 }  // namespace
 
 TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesReadyAndClearFaultsReleasesThem) {
@@ -211,21 +237,9 @@ TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesRea
 
   // WHEN a new bridge starts on the same buses (its DDS side in a partition of this test's own,
   // watched by a SafetyEvent reader as the dashboard's).
-  const std::string machine_name = "selftest-" + std::to_string(getpid());
   dds::Node watcher;
-  dds::NodeOptions wo;
-  wo.machine = machine_name;
-  ASSERT_EQ(watcher.open(wo), "");
-  ASSERT_GT(watcher.reader(dds::Topic::kSafetyEvent), 0);
-  bridge::BridgeOptions opt;
-  opt.config_path = mech::default_config_path();
-  opt.buses = m.buses;
-  opt.machine = machine_name;
-  opt.rt.lock_memory = false;
-  opt.control.require_sensors = false;  // no F/T or IMU node in this rig
   bridge::Bridge br;
-  ASSERT_EQ(br.open(opt), "");
-  br.start();
+  ASSERT_EQ(start_watched_bridge(m, "selftest-" + std::to_string(getpid()), watcher, br), "");
   // THEN its self-test names both reels and their latched state ...
   ASSERT_TRUE(wait_for([&] { return br.latched_text() == "left reel 2 TIMEOUT, right reel 5 TIMEOUT"; }, 10000))
       << "latched: '" << br.latched_text() << "', state " << control::to_string(br.state()) << ": " << br.reason();
@@ -274,12 +288,8 @@ TEST(BridgeSelfTest, RestartedBridgeWithReelsLatchedInTimeoutNamesThemRefusesRea
 
 TEST(BridgeSelfTest, ClearFaultsWithNothingLatchedIsARefusalNamingWhy) {
   UdpMachine m({});
-  bridge::BridgeOptions opt;
-  opt.config_path = mech::default_config_path();
-  opt.buses = m.buses;
+  bridge::BridgeOptions opt = rig_options(m);
   opt.dds = false;
-  opt.rt.lock_memory = false;
-  opt.control.require_sensors = false;
   bridge::Bridge br;
   ASSERT_EQ(br.open(opt), "");
   br.start();
@@ -299,21 +309,9 @@ namespace {
 void readmission_scenario(bool last, bool& again) {
   again = false;
   UdpMachine m({});
-  const std::string machine_name = "readmit-" + std::to_string(getpid());
   dds::Node watcher;
-  dds::NodeOptions wo;
-  wo.machine = machine_name;
-  ASSERT_EQ(watcher.open(wo), "");
-  ASSERT_GT(watcher.reader(dds::Topic::kSafetyEvent), 0);
-  bridge::BridgeOptions opt;
-  opt.config_path = mech::default_config_path();
-  opt.buses = m.buses;
-  opt.machine = machine_name;
-  opt.rt.lock_memory = false;
-  opt.control.require_sensors = false;
   bridge::Bridge br;
-  ASSERT_EQ(br.open(opt), "");
-  br.start();
+  ASSERT_EQ(start_watched_bridge(m, "readmit-" + std::to_string(getpid()), watcher, br), "");
   ASSERT_TRUE(wait_for([&] { return br.state() == control::HostState::kReady; }, 10000))
       << control::to_string(br.state()) << ": " << br.reason();
   ASSERT_TRUE(br.request(bridge::RtOp::kArm));
