@@ -380,6 +380,7 @@ int main(int argc, char** argv) {
       first_active_s = std::chrono::duration<double>(now - t0).count();
     cdli::bridge::HazardEvent e;
     while (br.take_hazard(e)) {
+      if (e.readmitted_reels != 0U) continue;  // a re-admission ends a silence: not a new hazard
       // Only what stops an armed platform: before arming the bits say "not heard yet".
       const auto hs = static_cast<HostState>(e.host_state);
       if (hs != HostState::kArmed && hs != HostState::kActive && hs != HostState::kSafeStop) continue;
