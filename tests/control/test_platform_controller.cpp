@@ -318,6 +318,82 @@ TEST(PlatformController, SoftWallPushesBackNearTheWorkspaceEdgeAndOutsideIsFlagg
   EXPECT_NE(o2.flags & kFlagOutOfWorkspace, 0U);
 }
 
+TEST(PlatformController, TiltEndStop_CancelsTheOutwardMomentInsideTheWallAndLetsGoWhenItTurnsInward) {
+  // GIVEN a platform pitched 13 deg (inside the tilt wall, which starts 0.05 rad inside 15 deg)
+  // and a foot turning it outward with 40 N m; WHEN the end stop has ramped in; THEN the moment
+  // left on the platform (cables plus foot, about the centre of mass) is the wall's spring alone,
+  // by hand -300 N m/rad x depth, pointing inward. A reference controller with the stop disabled
+  // (the hybrid law does not see the limits, so both see the same law) still turns outward.
+  // WHEN the foot turns inward; THEN the stop lets go and both controllers agree again.
+  const mech::PlatformModel& pm = machine().platform[0];
+  PlatformController pc(machine(), 0);
+  PlatformControllerConfig off;
+  off.limits.wall_stop_rate_per_s = 0.0;
+  PlatformController ref(machine(), 0, off);
+  const LimitsConfig& L = PlatformControllerConfig{}.limits;
+  const double pitch = 13.0 * M_PI / 180.0;
+  mech::Pose pose = pm.home;
+  pose.Q = mech::rotvec_exp(mech::Vec3(0.0, pitch, 0.0)) * pm.home.Q;
+  const double depth = mech::rotvec_log(pose.Q).y() - (pm.ws_tilt_rad - L.wall_width_rad);
+  ASSERT_GT(depth, 0.0);
+  pc.reset(pose);
+  ref.reset(pose);
+  Wrench push;
+  push << 0.0, 0.0, 0.0, 0.0, 40.0, 0.0;  // a pure moment: the same about every point
+  double t = 0.0, t_ref = 0.0;
+  const double first = hold_at(pc, pose, push, 1, t).h_o_cm_G(4) + 40.0;
+  (void)hold_at(ref, pose, push, 1, t_ref);
+  const PlatformOutputs& o = hold_at(pc, pose, push, 19, t);
+  const PlatformOutputs& r = hold_at(ref, pose, push, 19, t_ref);
+  EXPECT_NE(o.flags & kFlagSoftWall, 0U);
+  EXPECT_EQ(o.flags & kFlagOutOfWorkspace, 0U);
+  EXPECT_NEAR(o.h_o_cm_G(4) + 40.0, -L.wall_stiffness_Nm_rad * depth, 1e-6);
+  EXPECT_GT(r.h_o_cm_G(4) + 40.0, 0.0) << "without the stop the platform turns outward";
+  EXPECT_GT(first, o.h_o_cm_G(4) + 40.0) << "the stop ramps in, it does not step";
+  for (int i = 0; i < 6; ++i) {
+    if (i != 4) {
+      EXPECT_NEAR(o.h_o_cm_G(i), r.h_o_cm_G(i), 1e-9) << "axis " << i;
+    }
+  }
+  Wrench back;
+  back << 0.0, 0.0, 0.0, 0.0, -20.0, 0.0;
+  const PlatformOutputs& o2 = hold_at(pc, pose, back, 10, t);
+  const PlatformOutputs& r2 = hold_at(ref, pose, back, 10, t_ref);
+  EXPECT_NEAR(o2.h_o_cm_G(4), r2.h_o_cm_G(4), 1e-9);
+}
+
+TEST(PlatformController, TiltEndStop_EngagesBeforeTheWallOnAFastTurnNotOnASlowOne) {
+  // GIVEN a platform turning in pitch toward the limit, still 0.7 deg short of the wall; WHEN it
+  // turns at 4 rad/s (the live walk's toe-off) the stop engages (it looks 15 ms ahead: 3.4 deg);
+  // at 0.2 rad/s it does not.
+  const mech::PlatformModel& pm = machine().platform[0];
+  const LimitsConfig& L = PlatformControllerConfig{}.limits;
+  const double end_rad = pm.ws_tilt_rad - L.wall_width_rad - 0.7 * M_PI / 180.0;
+  Wrench push;
+  push << 0.0, 0.0, 0.0, 0.0, 10.0, 0.0;
+  for (const double rate : {4.0, 0.2}) {
+    PlatformController pc(machine(), 0);
+    const int n = 20;
+    double t = 0.0;
+    std::uint32_t flags = 0;
+    for (int k = 0; k <= n; ++k) {
+      mech::Pose pose = pm.home;
+      pose.Q = mech::rotvec_exp(mech::Vec3(0.0, end_rad - rate * 1e-3 * (n - k), 0.0)) * pm.home.Q;
+      if (k == 0) pc.reset(pose);
+      t += 1e-3;
+      PlatformInputs in = inputs_at(pm, pose, t, 1e-3);
+      in.ft_sensor = push;
+      in.imu_valid = false;  // the twist from the poses alone
+      flags = pc.step(in).flags;
+    }
+    if (rate > 1.0) {
+      EXPECT_NE(flags & kFlagSoftWall, 0U) << rate << " rad/s";
+    } else {
+      EXPECT_EQ(flags & kFlagSoftWall, 0U) << rate << " rad/s";
+    }
+  }
+}
+
 TEST(PlatformController, SafetyHold_BlendsInWithoutAStepAndHoldsAgainstTheFoot) {
   // GIVEN a free foot pushing 200 N down; WHEN the safety hold engages; THEN h_o moves to the
   // PD-plus-feed-forward law without a jump: its z force approaches +200 N (the cables carry

@@ -60,6 +60,7 @@ void PlatformController::reset(const Pose& pose) {
   have_tau_ = false;
   hold_ = false;
   last_h_o_.setZero();
+  tilt_stop_.setZero();
   last_h_a_PF_.setZero();
   filt_init_ = false;
   counters_.dkp_fail_run = 0;
@@ -81,7 +82,7 @@ Wrench PlatformController::weight_hold_cm() const {
   return mech::compensation_cm(mech::weight_wrench_cm(pm_), Wrench::Zero());
 }
 
-void PlatformController::limits(const Vec6& twist, Wrench& h_o) {
+void PlatformController::limits(const Vec6& twist, const Wrench& h_a_G, double dt_s, Wrench& h_o) {
   const LimitsConfig& L = cfg_.limits;
   const Vec3 p = last_good_.p;
   const Vec3 v = twist.head<3>();
@@ -106,13 +107,24 @@ void PlatformController::limits(const Vec6& twist, Wrench& h_o) {
   Vec3 m_wall = Vec3::Zero();
   const double lim = pm_.ws_tilt_rad;
   const double lim_in = lim - L.wall_width_rad;
+  // The moment that turns the platform, about its centre of mass: the cables' h_o and the foot's.
+  const Vec3 m_turn = h_o.tail<3>() + haptics::wrench_ft_to_cm(h_a_G, last_good_.Q, pm_.com_PF).tail<3>();
+  const double ds = L.wall_stop_rate_per_s * dt_s;
   for (int i = 0; i < 3; ++i) {
     const double a = std::abs(th(i));
+    const double side = th(i) < 0.0 ? -1.0 : 1.0;
     if (a > lim) out_.flags |= kFlagOutOfWorkspace;
-    if (a > lim_in) {
-      m_wall(i) -= std::copysign(L.wall_stiffness_Nm_rad * (a - lim_in), th(i));
-      out_.flags |= kFlagSoftWall;
-    }
+    const bool outward = side * m_turn(i) > 0.0;
+    const double a_ahead = a + std::max(0.0, side * w(i)) * L.wall_stop_lookahead_s;
+    double target = tilt_stop_(i) > 0.0 ? 1.0 : 0.0;  // hysteresis: engaged stays engaged
+    if (a_ahead > lim_in && outward) target = 1.0;
+    if (!outward || a_ahead < lim_in - L.wall_stop_release_rad) target = 0.0;
+    tilt_stop_(i) =
+        target > tilt_stop_(i) ? std::min(target, tilt_stop_(i) + ds) : std::max(target, tilt_stop_(i) - ds);
+    if (outward) m_wall(i) -= tilt_stop_(i) * m_turn(i);
+    if ((a > lim_in || tilt_stop_(i) > 0.0) && side * w(i) > 0.0) m_wall(i) -= L.wall_damping_Nm_s_rad * w(i);
+    if (a > lim_in) m_wall(i) -= side * L.wall_stiffness_Nm_rad * (a - lim_in);
+    if (a > lim_in || tilt_stop_(i) > 0.0) out_.flags |= kFlagSoftWall;
   }
   h_o.head<3>() += f_wall;
   h_o.tail<3>() += m_wall;
@@ -322,7 +334,7 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
   }
 
   // 7. Limits, then compensation (1)-(2): h_c = h_o - (h_wPF + h_iPF).
-  limits(twist, h_o);
+  limits(twist, h_a_G, dt, h_o);
   last_h_o_ = h_o;
   const Wrench h_w = mech::weight_wrench_cm(pm_);
   if (cfg_.imu_accel_filter_hz > 0.0) {

@@ -95,6 +95,21 @@ struct LimitsConfig {
   // 0.045 kg m^2 in pitch: 2e3 N m/rad would be a 210 rad/s wall, unstable behind the loop's
   // few milliseconds; 300 is 80 rad/s.
   double wall_stiffness_Nm_rad{300.0};
+  // The tilt wall is also an end stop: a spring alone cannot hold the walker's toe-off moment
+  // (the gait's CoP at the toe is 40-80 N m; 300 N m/rad gives 15 N m at the limit) and a
+  // null-force DOF amplifies that push, so the live walk ran through 15 deg at 4.8 rad/s. Inside
+  // the wall, while the moment on the platform (foot plus cables, about the centre of mass) turns
+  // it outward, that outward moment is cancelled; the share cancelled rises and falls at
+  // wall_stop_rate_per_s (a blend in time, not in angle: one in angle would be a stiff spring
+  // behind the loop's delay) and lets go once the moment turns inward or the tilt is
+  // wall_stop_release_rad back inside the wall. It engages early by the tilt the platform will
+  // have turned within wall_stop_lookahead_s (the loop's few ms of delay and the braking: at the
+  // live walk's 4.8 rad/s a stop engaged at the wall's edge ran through the last 0.05 rad). The
+  // damping brakes the outward turn while the stop is engaged or inside the wall.
+  double wall_damping_Nm_s_rad{3.0};
+  double wall_stop_rate_per_s{200.0};
+  double wall_stop_release_rad{0.02};
+  double wall_stop_lookahead_s{0.015};
   // Above the gait's swing (the real gait's 0.44 m in 84 % of a 0.43 s swing peaks at 2.3 m/s in
   // the lab; at 2 m/s the limit's damping braked every swing with up to 90 N) and below the
   // reels' 3.1 m/s of cable, the firmware's over-speed fault.
@@ -254,7 +269,7 @@ class PlatformController {
   [[nodiscard]] Wrench weight_hold_cm() const;
 
  private:
-  void limits(const Vec6& twist, Wrench& h_o);
+  void limits(const Vec6& twist, const Wrench& h_a_G, double dt_s, Wrench& h_o);
 
   std::uint8_t index_;
   mech::PlatformModel pm_;
@@ -275,6 +290,7 @@ class PlatformController {
   Pose hold_pose_{};
   Wrench hold_from_{Wrench::Zero()};
   Wrench last_h_o_{Wrench::Zero()};
+  Vec3 tilt_stop_{Vec3::Zero()};  // 0..1 per rotation-vector axis: the end stop's share
   Vec3 a_cm_filt_{Vec3::Zero()};
   Vec3 omega_dot_filt_{Vec3::Zero()};
   Vec3 v_fused_G_{Vec3::Zero()};
