@@ -326,8 +326,10 @@ TEST(PlatformController, TiltEndStop_CancelsTheOutwardMomentInsideTheWallAndLets
   // (the hybrid law does not see the limits, so both see the same law) still turns outward.
   // WHEN the foot turns inward; THEN the stop lets go and both controllers agree again.
   const mech::PlatformModel& pm = machine().platform[0];
-  PlatformController pc(machine(), 0);
-  PlatformControllerConfig off;
+  PlatformControllerConfig on;
+  on.park_until_loaded = false;  // a pure moment loads no force: the haptic law from the start
+  PlatformController pc(machine(), 0, on);
+  PlatformControllerConfig off = on;
   off.limits.wall_stop_rate_per_s = 0.0;
   PlatformController ref(machine(), 0, off);
   const LimitsConfig& L = PlatformControllerConfig{}.limits;
@@ -371,8 +373,10 @@ TEST(PlatformController, TiltEndStop_EngagesBeforeTheWallOnAFastTurnNotOnASlowOn
   const double end_rad = pm.ws_tilt_rad - L.wall_width_rad - 0.7 * M_PI / 180.0;
   Wrench push;
   push << 0.0, 0.0, 0.0, 0.0, 10.0, 0.0;
+  PlatformControllerConfig cfg;
+  cfg.park_until_loaded = false;
   for (const double rate : {4.0, 0.2}) {
-    PlatformController pc(machine(), 0);
+    PlatformController pc(machine(), 0, cfg);
     const int n = 20;
     double t = 0.0;
     std::uint32_t flags = 0;
@@ -392,6 +396,40 @@ TEST(PlatformController, TiltEndStop_EngagesBeforeTheWallOnAFastTurnNotOnASlowOn
       EXPECT_EQ(flags & kFlagSoftWall, 0U) << rate << " rad/s";
     }
   }
+}
+
+TEST(PlatformController, Parked_HoldsTheResetPoseUntilAFootFirstLoadsItThenNeverAgain) {
+  // GIVEN a platform reset at home with nothing on it; WHEN it sits 2 mm and 0.01 rad off the
+  // home pose; THEN the output is the hold's PD toward home, by hand kp x error (still platform,
+  // moments at the F/T origin moved to the centre of mass by the helper). WHEN a foot loads it
+  // with 30 N; THEN it is no longer parked, and stays so when the load goes (the swing).
+  const mech::PlatformModel& pm = machine().platform[0];
+  const PlatformControllerConfig cfg;
+  PlatformController pc(machine(), 0);
+  pc.reset(pm.home);
+  mech::Pose off = pm.home;
+  off.p.x() += 0.002;
+  off.Q = mech::rotvec_exp(mech::Vec3(0.01, 0.0, 0.0)) * pm.home.Q;
+  double t = 0.0;
+  const PlatformOutputs& o = hold_at(pc, off, Wrench::Zero(), 5, t);
+  EXPECT_TRUE(pc.parked());
+  EXPECT_NE(o.flags & kFlagParked, 0U);
+  Wrench pd_ft;
+  pd_ft.head<3>() = cfg.hold_kp_N_m * (pm.home.p - off.p);
+  pd_ft.tail<3>() = cfg.hold_kp_Nm_rad * mech::rotvec_log(pm.home.Q * off.Q.transpose());
+  const Wrench pd_cm = haptics::wrench_ft_to_cm(pd_ft, off.Q, pm.com_PF);
+  EXPECT_NEAR(o.h_o_cm_G.x(), -60.0, 1e-6);  // 3e4 N/m x 2 mm, back toward home
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(o.h_o_cm_G(i), pd_cm(i), 1e-6) << "axis " << i;
+  Wrench load;
+  load << 0.0, 0.0, -30.0, 0.0, 0.0, 0.0;
+  const PlatformOutputs& o2 = hold_at(pc, off, load, 1, t);
+  EXPECT_FALSE(pc.parked());
+  EXPECT_EQ(o2.flags & kFlagParked, 0U);
+  const PlatformOutputs& o3 = hold_at(pc, off, Wrench::Zero(), 5, t);
+  EXPECT_FALSE(pc.parked());
+  EXPECT_EQ(o3.flags & kFlagParked, 0U);
+  pc.reset(pm.home);
+  EXPECT_TRUE(pc.parked()) << "a reset parks it again";
 }
 
 TEST(PlatformController, SafetyHold_BlendsInWithoutAStepAndHoldsAgainstTheFoot) {

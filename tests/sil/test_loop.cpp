@@ -111,10 +111,11 @@ TEST(SilLoop, GivenNoFootWhenActiveWithTheShippedCompensationThenBothPlatformsSt
 // hold diverged within 0.1 s and the cut detectors latched: every SAFE_STOP, a false alarm's
 // too, ended with latched reels. Checked at the MCU's 5 kHz and the Linux board's 1 kHz.
 TEST(SilLoop, AControlledStopOfAStillPlatformHoldsAndDisarmsWithoutAReelFault) {
-  auto run = [](std::uint32_t fw_period_us, double kp_Nm_rad, double kd_Nm_s_rad) {
+  auto run = [](std::uint32_t fw_period_us, double kp_Nm_rad, double kd_Nm_s_rad, bool park = true) {
     sil::SilConfig cfg;
     cfg.duration_s = 1.2;
     cfg.fw_period_us = fw_period_us;
+    cfg.controller.platform.park_until_loaded = park;
     cfg.controller.platform.hold_kp_Nm_rad = kp_Nm_rad;
     cfg.controller.platform.hold_kd_Nm_s_rad = kd_Nm_s_rad;
     auto s = make(cfg);
@@ -138,7 +139,9 @@ TEST(SilLoop, AControlledStopOfAStillPlatformHoldsAndDisarmsWithoutAReelFault) {
   // The failing case: twice the first gains' damping (1500 rad/s about x). The first gains
   // themselves (15 N m s/rad) latched the reels until the free-space force loop's gain went to
   // 2.5 (session 11); whether a stop diverges within the 0.8 s depends on how still it starts.
-  const auto first_gains = run(200U, 1.2e3, 30.0);
+  // Unparked: a parked platform holds its pose with the same PD, so it would diverge before the
+  // stop that is under test here.
+  const auto first_gains = run(200U, 1.2e3, 30.0, false);
   std::printf("[ figure   ] controlled stop: reels faulted 5 kHz %d, 1 kHz %d, first hold gains %d\n", mcu.first,
               linux_board.first, first_gains.first);
   EXPECT_EQ(mcu.first, 0);

@@ -71,12 +71,22 @@ double SampleClock::update(std::uint32_t age, std::uint8_t seq, double now_s) {
   return t_s_;
 }
 
+namespace {
+// Parking ends on the F/T's first load: a machine run without the sensors (a rig of reels on their
+// own cable models, no platform) would stay parked, holding a pose its DKP makes up.
+PlatformControllerConfig platform_config(const MachineControllerConfig& cfg) {
+  PlatformControllerConfig p = cfg.platform;
+  if (!cfg.require_sensors) p.park_until_loaded = false;
+  return p;
+}
+}  // namespace
+
 MachineController::MachineController(const mech::Machine& machine, std::array<ReelLink*, 4> links,
                                      const MachineControllerConfig& cfg)
     : machine_(machine),
       cfg_(cfg),
       links_(links),
-      pc_{{PlatformController(machine, 0, cfg.platform), PlatformController(machine, 1, cfg.platform)}},
+      pc_{{PlatformController(machine, 0, platform_config(cfg)), PlatformController(machine, 1, platform_config(cfg))}},
       seq_{{Sequencer({links[0], links[1]}, home_lengths(machine, 0), with_cable(cfg.sequencer, machine, cfg.platform)),
             Sequencer({links[2], links[3]}, home_lengths(machine, 1),
                       with_cable(cfg.sequencer, machine, cfg.platform))}},

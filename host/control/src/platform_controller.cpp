@@ -59,6 +59,8 @@ void PlatformController::reset(const Pose& pose) {
   foot_ = haptics::FootHaptics(index_, cfg_.haptics);
   have_tau_ = false;
   hold_ = false;
+  parked_ = cfg_.park_until_loaded;
+  park_pose_ = pose;
   last_h_o_.setZero();
   tilt_stop_.setZero();
   last_h_a_PF_.setZero();
@@ -309,19 +311,25 @@ const PlatformOutputs& PlatformController::step(const PlatformInputs& in) {
 
   // 6. The safety hold: a PD on the pose of the moment, against the foot's measured action,
   // blended in from the last haptic output (no step).
+  const auto pd_toward = [&](const Pose& target) {
+    Wrench pd;
+    pd.head<3>() = cfg_.hold_kp_N_m * (target.p - last_good_.p) - cfg_.hold_kd_N_s_m * twist.head<3>();
+    pd.tail<3>() =
+        cfg_.hold_kp_Nm_rad * mech::rotvec_log(target.Q * Q.transpose()) - cfg_.hold_kd_Nm_s_rad * twist.tail<3>();
+    return Wrench(haptics::wrench_ft_to_cm(pd - h_a_G, Q, pm_.com_PF));
+  };
+  if (parked_ && h_a_PF.head<3>().norm() > cfg_.park_release_N) parked_ = false;
   if (hold_) {
     hold_t_s_ += dt;
-    Wrench pd;
-    pd.head<3>() = cfg_.hold_kp_N_m * (hold_pose_.p - last_good_.p) - cfg_.hold_kd_N_s_m * twist.head<3>();
-    pd.tail<3>() =
-        cfg_.hold_kp_Nm_rad * mech::rotvec_log(hold_pose_.Q * Q.transpose()) - cfg_.hold_kd_Nm_s_rad * twist.tail<3>();
-    const Wrench pd_cm = haptics::wrench_ft_to_cm(pd - h_a_G, Q, pm_.com_PF);
     const double s = cfg_.hold_blend_s > 0.0 ? std::min(1.0, hold_t_s_ / cfg_.hold_blend_s) : 1.0;
-    h_o = (1.0 - s) * hold_from_ + s * pd_cm;
+    h_o = (1.0 - s) * hold_from_ + s * pd_toward(hold_pose_);
     o.flags |= kFlagHolding;
+  } else if (parked_) {
+    h_o = pd_toward(park_pose_);
+    o.flags |= kFlagParked;
   }
   if (!h_o.allFinite()) h_o.setZero();
-  bool all_free = !hold_;
+  bool all_free = !hold_ && !parked_;
   for (const auto c : hc.selection.classes) all_free = all_free && c == haptics::ControlClass::kNullForce;
   if (all_free) {
     const Vec3 th = mech::rotvec_log(Q);

@@ -83,6 +83,7 @@ enum Flag : std::uint32_t {
   kFlagMotionWarmup = 1U << 16U,    // fewer than 3 poses since reset: no twist yet
   kFlagBadDt = 1U << 17U,           // the measured period is not plausible: nominal used
   kFlagHolding = 1U << 18U,         // the safety hold overrides the haptic law
+  kFlagParked = 1U << 19U,          // no foot has loaded the platform yet: its pose is held
 };
 
 struct LimitsConfig {
@@ -188,6 +189,14 @@ struct PlatformControllerConfig {
   double hold_kp_Nm_rad{300.0};
   double hold_kd_Nm_s_rad{3.0};
   double hold_blend_s{0.02};
+  // Parked: from reset until a foot first loads the platform (its measured force above
+  // park_release_N), the hold's PD keeps the pose of the reset. The null-force law with nothing
+  // on the platform holds no pose: a cable-wrench error of a fraction of a N m tilted both
+  // platforms 1.4-2.7 deg in the 0.6 s before the walker's first step, and that step then
+  // pitched them to the tilt limit (every SIL seed with the walk 1.5 s after ACTIVE; 2 of 6
+  // live runs 0.7-1.2 s after ACTIVE). Once loaded, the haptic law holds for good.
+  bool park_until_loaded{true};
+  double park_release_N{20.0};
 };
 
 // The shipped haptic gains are tuned against the MCU's reels: a 5 kHz tension loop crossing over
@@ -258,6 +267,7 @@ class PlatformController {
   // The safety hold: while on, h_o is a PD toward the pose at the moment it was switched on.
   void set_hold(bool on);
   [[nodiscard]] bool holding() const { return hold_; }
+  [[nodiscard]] bool parked() const { return parked_; }
 
   [[nodiscard]] const PlatformOutputs& output() const { return out_; }
   [[nodiscard]] const PlatformCounters& counters() const { return counters_; }
@@ -286,6 +296,8 @@ class PlatformController {
   Tensions last_tau_N_{Tensions::Zero()};
   bool have_tau_{false};
   bool hold_{false};
+  bool parked_{false};
+  Pose park_pose_{};
   double hold_t_s_{0.0};
   Pose hold_pose_{};
   Wrench hold_from_{Wrench::Zero()};
