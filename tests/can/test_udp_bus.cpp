@@ -79,6 +79,7 @@ enum TestPort : std::uint16_t {
   kPortLoad,
   kPortSkipCap,
   kPortRcvBuf,
+  kPortBurst,
 };
 
 std::unique_ptr<CanPort> open_udp(TestPort port) {
@@ -189,6 +190,28 @@ TEST(UdpBus, EveryOtherNodeReceivesButNeverTheSender) {
   EXPECT_EQ(b->counters().rx_frames, 5U);
   EXPECT_EQ(c->counters().rx_frames, 6U);
   EXPECT_EQ(a->counters().rx_invalid, 0U);
+}
+
+TEST(UdpBus, ABurstLongerThanTheReceiveBatchArrivesWholeInOrderBetweenTheSendersOwnEchoes) {
+  // GIVEN two nodes, each sending 40 frames interleaved (the receiver's own frames loop back
+  // to it and are skipped); WHEN the receiver drains its port; THEN it gets the other node's 40
+  // frames, in order and intact, although receive() takes up to 16 datagrams per syscall.
+  auto a = open_udp(kPortBurst);
+  auto b = open_udp(kPortBurst);
+  ASSERT_TRUE(a && b);
+  for (std::uint8_t i = 0U; i < 40U; ++i) {
+    ASSERT_EQ(a->send(make_frame(0x100U + i, 8U, kFlagNone, i)), PortStatus::kOk);
+    ASSERT_EQ(b->send(make_frame(0x300U + i, 8U, kFlagNone, i)), PortStatus::kOk);
+  }
+  Frame f;
+  for (std::uint8_t i = 0U; i < 40U; ++i) {
+    ASSERT_EQ(receive_within(*b, f), PortStatus::kOk) << "frame " << int{i};
+    expect_same_frame(make_frame(0x100U + i, 8U, kFlagNone, i), f);
+  }
+  settle();
+  EXPECT_EQ(b->receive(f), PortStatus::kWouldBlock);
+  EXPECT_EQ(b->counters().rx_frames, 40U);
+  EXPECT_EQ(b->counters().rx_invalid, 0U);
 }
 
 TEST(UdpBus, FiltersPassMatchingIdsAndCountTheRest) {

@@ -17,8 +17,11 @@
 //
 // Threading: one port is used by one thread at a time; different ports of the same bus are
 // independent sockets and may live in different threads.
-// Allocation: only in open_udp_bus(); send()/receive() are a single syscall each, plus one
-// per datagram receive() drops, at most kMaxSkippedPerReceive of them per call.
+// Allocation: only in open_udp_bus(). send() is one syscall. receive() takes up to kRxBatch
+// datagrams per syscall (recvmmsg) into the port's own buffer and hands them out one per call,
+// dropping its own, invalid and filtered ones (at most kMaxSkippedPerReceive per call): a
+// node that drains 4-8 frames a cycle from a bus that also loops its own frames back made
+// 10-20 syscalls a cycle, the better part of the bridge's compute time.
 
 #include <arpa/inet.h>
 #include <linux/can.h>
@@ -27,6 +30,7 @@
 #include <sys/uio.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <cstddef>
 #include <cstdint>
@@ -60,6 +64,7 @@ static_assert(sizeof(canfd_frame) == 72U, "one datagram is one 72-byte struct ca
 // Bounds the datagrams one receive() may drop (own, foreign, malformed, filtered) before it
 // returns kWouldBlock, so a flood cannot stretch a control cycle; same policy as SocketCAN.
 constexpr int kMaxSkippedPerReceive = 32;
+constexpr unsigned kRxBatch = 16U;
 
 // How long a receiver may stall without loss depends on the granted receive buffer (read back
 // in open, see detail::udp_rcvbuf_bytes()): each datagram costs about 830 bytes of it (measured:
@@ -198,44 +203,29 @@ class UdpPort final : public CanPort {
     // Our own frames count as skipped too: a node that sends a burst would otherwise read
     // them all back in one call.
     for (int skipped = 0; skipped < kMaxSkippedPerReceive; ++skipped) {
-      canfd_frame cf;
-      sockaddr_in src{};
-      iovec iov{&cf, sizeof(cf)};
-      alignas(cmsghdr) unsigned char control[CMSG_SPACE(sizeof(std::uint32_t))];
-      msghdr msg{};
-      msg.msg_name = &src;
-      msg.msg_namelen = sizeof(src);
-      msg.msg_iov = &iov;
-      msg.msg_iovlen = 1U;
-      msg.msg_control = control;
-      msg.msg_controllen = sizeof(control);
-      // MSG_TRUNC makes recvmsg return the real datagram size, so oversized ones are seen.
-      const ssize_t n = ::recvmsg(rx_fd_, &msg, MSG_DONTWAIT | MSG_TRUNC);
-      if (n < 0) {
-        const int err = errno;
-        if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
-          return PortStatus::kWouldBlock;
+      if (rx_pos_ == rx_count_) {
+        const PortStatus st = refill();
+        if (st != PortStatus::kOk) {
+          return st;
         }
-        if (err == EINTR) {
-          continue;
-        }
-        ++counters_.io_errors;
-        return PortStatus::kIoError;
       }
-      account_drops(msg);
-      const socklen_t src_len = msg.msg_namelen;
+      const unsigned i = rx_pos_++;
+      account_drops(rx_msgs_[i].msg_hdr);
+      const sockaddr_in& src = rx_src_[i];
+      const socklen_t src_len = rx_msgs_[i].msg_hdr.msg_namelen;
       const bool from_ipv4 = (src_len >= sizeof(src)) && (src.sin_family == AF_INET);
       if (from_ipv4 && (src.sin_addr.s_addr == self_.sin_addr.s_addr) && (src.sin_port == self_.sin_port)) {
         continue;  // our own frame, looped back by the group
       }
       // Only loopback senders belong to this bus (TTL 0); anything else is foreign.
       const bool from_loopback = from_ipv4 && ((ntohl(src.sin_addr.s_addr) >> 24U) == 127U);
-      if (!from_loopback || (n != static_cast<ssize_t>(sizeof(cf)))) {
+      // MSG_TRUNC makes msg_len the real datagram size, so oversized ones are seen.
+      if (!from_loopback || (rx_msgs_[i].msg_len != static_cast<unsigned>(sizeof(canfd_frame)))) {
         ++counters_.rx_invalid;
         continue;
       }
       Frame f;
-      if (!decode(cf, f)) {
+      if (!decode(rx_cf_[i], f)) {
         ++counters_.rx_invalid;
         continue;
       }
@@ -278,6 +268,43 @@ class UdpPort final : public CanPort {
     }
   }
 
+  // One recvmmsg into the batch buffers; kOk when it holds at least one datagram.
+  [[nodiscard]] PortStatus refill() {
+    rx_pos_ = 0U;
+    rx_count_ = 0U;
+    for (unsigned i = 0U; i < kRxBatch; ++i) {
+      rx_iov_[i] = iovec{&rx_cf_[i], sizeof(canfd_frame)};
+      msghdr& m = rx_msgs_[i].msg_hdr;
+      m = msghdr{};
+      m.msg_name = &rx_src_[i];
+      m.msg_namelen = sizeof(sockaddr_in);
+      m.msg_iov = &rx_iov_[i];
+      m.msg_iovlen = 1U;
+      m.msg_control = rx_control_[i].bytes;
+      m.msg_controllen = sizeof(rx_control_[i].bytes);
+      rx_msgs_[i].msg_len = 0U;
+    }
+    for (;;) {
+      const int n = ::recvmmsg(rx_fd_, rx_msgs_.data(), kRxBatch, MSG_DONTWAIT | MSG_TRUNC, nullptr);
+      if (n > 0) {
+        rx_count_ = static_cast<unsigned>(n);
+        return PortStatus::kOk;
+      }
+      if (n == 0) {
+        return PortStatus::kWouldBlock;
+      }
+      const int err = errno;
+      if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
+        return PortStatus::kWouldBlock;
+      }
+      if (err == EINTR) {
+        continue;
+      }
+      ++counters_.io_errors;
+      return PortStatus::kIoError;
+    }
+  }
+
   int rx_fd_;
   int tx_fd_;
   sockaddr_in group_;
@@ -287,6 +314,16 @@ class UdpPort final : public CanPort {
   FilterSet filters_{};
   std::uint32_t last_drops_{0U};
   PortCounters counters_{};
+  std::array<canfd_frame, kRxBatch> rx_cf_{};
+  std::array<sockaddr_in, kRxBatch> rx_src_{};
+  std::array<iovec, kRxBatch> rx_iov_{};
+  std::array<mmsghdr, kRxBatch> rx_msgs_{};
+  struct alignas(cmsghdr) Control {
+    unsigned char bytes[CMSG_SPACE(sizeof(std::uint32_t))];
+  };
+  std::array<Control, kRxBatch> rx_control_{};
+  unsigned rx_pos_{0U};
+  unsigned rx_count_{0U};
 };
 
 OpenResult fail(const std::string& where, std::string_view what) {
