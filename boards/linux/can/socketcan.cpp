@@ -9,7 +9,10 @@
 // because they are also the only way its "state" can change.
 //
 // Opening allocates (the port object, its name, the netlink reply buffer); send() and receive()
-// only use the stack and that buffer.
+// only use the stack, that buffer and the port's receive batch: receive() takes up to kRxBatch
+// frames per syscall (recvmmsg) and hands them out one per call, and polls the error socket
+// once per batch rather than once per frame (a bridge draining 4-8 frames a cycle per bus made
+// two syscalls for each).
 
 #include <fcntl.h>
 #include <linux/can.h>
@@ -27,6 +30,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
@@ -65,6 +69,7 @@ constexpr int kErrorRcvBufRequest = 1024 * 1024;
 // stretch a control cycle; whatever is left is picked up by the next call.
 constexpr int kMaxErrorFramesPerPoll = 32;
 constexpr int kMaxSkippedFramesPerReceive = 32;
+constexpr unsigned kRxBatch = 16U;
 
 // While bus-off (or after a refused send that may hide a bus-off) the state is re-read from
 // netlink at most this often, so a missed RESTARTED frame delays recovery by at most this much.
@@ -390,32 +395,20 @@ class SocketCanPort final : public CanPort {
   }
 
   [[nodiscard]] PortStatus receive(Frame& frame) override {
-    poll_errors();
+    if (rx_pos_ == rx_count_) {
+      poll_errors();  // once per batch: the state is fresh whenever the frames run out
+    }
     for (int skipped = 0; skipped < kMaxSkippedFramesPerReceive; ++skipped) {
-      canfd_frame cfd{};
-      iovec iov{};
-      iov.iov_base = &cfd;
-      iov.iov_len = sizeof(cfd);
-      // Room for the SO_RXQ_OVFL drop counter, the only ancillary data this socket asks for.
-      alignas(cmsghdr) unsigned char control[CMSG_SPACE(sizeof(std::uint32_t))];
-      msghdr msg{};
-      msg.msg_iov = &iov;
-      msg.msg_iovlen = 1U;
-      msg.msg_control = control;
-      msg.msg_controllen = sizeof(control);
-
-      const ssize_t n = ::recvmsg(data_fd_, &msg, MSG_DONTWAIT);
-      if (n < 0) {
-        const int err = errno;
-        if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
-          return PortStatus::kWouldBlock;
+      if (rx_pos_ == rx_count_) {
+        const PortStatus st = refill();
+        if (st != PortStatus::kOk) {
+          return st;
         }
-        if (err == EINTR) {
-          continue;
-        }
-        ++counters_.io_errors;
-        return PortStatus::kIoError;
       }
+      const unsigned i = rx_pos_++;
+      msghdr& msg = rx_msgs_[i].msg_hdr;
+      const canfd_frame& cfd = rx_cf_[i];
+      const auto n = static_cast<ssize_t>(rx_msgs_[i].msg_len);
       counters_.rx_overflow += new_drops(msg, last_data_drops_);
 
       const auto size = static_cast<std::size_t>(n);
@@ -647,6 +640,42 @@ class SocketCanPort final : public CanPort {
     return added;
   }
 
+  // One recvmmsg on the data socket into the batch; kOk when it holds at least one frame.
+  [[nodiscard]] PortStatus refill() {
+    rx_pos_ = 0U;
+    rx_count_ = 0U;
+    for (unsigned i = 0U; i < kRxBatch; ++i) {
+      rx_iov_[i] = iovec{&rx_cf_[i], sizeof(canfd_frame)};
+      msghdr& m = rx_msgs_[i].msg_hdr;
+      m = msghdr{};
+      m.msg_iov = &rx_iov_[i];
+      m.msg_iovlen = 1U;
+      // Room for the SO_RXQ_OVFL drop counter, the only ancillary data this socket asks for.
+      m.msg_control = rx_control_[i].bytes;
+      m.msg_controllen = sizeof(rx_control_[i].bytes);
+      rx_msgs_[i].msg_len = 0U;
+    }
+    for (;;) {
+      const int n = ::recvmmsg(data_fd_, rx_msgs_.data(), kRxBatch, MSG_DONTWAIT, nullptr);
+      if (n > 0) {
+        rx_count_ = static_cast<unsigned>(n);
+        return PortStatus::kOk;
+      }
+      if (n == 0) {
+        return PortStatus::kWouldBlock;
+      }
+      const int err = errno;
+      if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
+        return PortStatus::kWouldBlock;
+      }
+      if (err == EINTR) {
+        continue;
+      }
+      ++counters_.io_errors;
+      return PortStatus::kIoError;
+    }
+  }
+
   int data_fd_;
   int err_fd_;
   bool fd_capable_;
@@ -660,6 +689,15 @@ class SocketCanPort final : public CanPort {
   bool resync_wanted_{false};
   std::int64_t last_resync_ns_{0};
   std::uint32_t netlink_seq_{0U};
+  struct alignas(cmsghdr) Control {
+    unsigned char bytes[CMSG_SPACE(sizeof(std::uint32_t))];
+  };
+  std::array<canfd_frame, kRxBatch> rx_cf_{};
+  std::array<iovec, kRxBatch> rx_iov_{};
+  std::array<mmsghdr, kRxBatch> rx_msgs_{};
+  std::array<Control, kRxBatch> rx_control_{};
+  unsigned rx_pos_{0U};
+  unsigned rx_count_{0U};
 };
 
 // Opens, configures and binds one raw socket; on failure fills *error and returns -1.
