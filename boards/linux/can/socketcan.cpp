@@ -9,7 +9,7 @@
 // because they are also the only way its "state" can change.
 //
 // Opening allocates (the port object, its name, the netlink reply buffer); send() and receive()
-// only use the stack, that buffer and the port's receive batch: receive() takes up to kRxBatch
+// only use the stack, that buffer and the port's receive batch: receive() takes up to 16
 // frames per syscall (recvmmsg) and hands them out one per call, and polls the error socket
 // once per batch rather than once per frame (a bridge draining 4-8 frames a cycle per bus made
 // two syscalls for each).
@@ -40,6 +40,7 @@
 #include <utility>
 
 #include "can/can_backends.hpp"
+#include "can/rx_batch.hpp"
 
 namespace cdli::can {
 namespace {
@@ -69,7 +70,6 @@ constexpr int kErrorRcvBufRequest = 1024 * 1024;
 // stretch a control cycle; whatever is left is picked up by the next call.
 constexpr int kMaxErrorFramesPerPoll = 32;
 constexpr int kMaxSkippedFramesPerReceive = 32;
-constexpr unsigned kRxBatch = 16U;
 
 // While bus-off (or after a refused send that may hide a bus-off) the state is re-read from
 // netlink at most this often, so a missed RESTARTED frame delays recovery by at most this much.
@@ -395,20 +395,24 @@ class SocketCanPort final : public CanPort {
   }
 
   [[nodiscard]] PortStatus receive(Frame& frame) override {
-    if (rx_pos_ == rx_count_) {
+    if (rx_.empty()) {
       poll_errors();  // once per batch: the state is fresh whenever the frames run out
     }
     for (int skipped = 0; skipped < kMaxSkippedFramesPerReceive; ++skipped) {
-      if (rx_pos_ == rx_count_) {
-        const PortStatus st = refill();
-        if (st != PortStatus::kOk) {
-          return st;
+      if (rx_.empty()) {
+        const detail::RxBatch::Fill got = rx_.refill(data_fd_, 0, false);
+        if (got == detail::RxBatch::Fill::kEmpty) {
+          return PortStatus::kWouldBlock;
+        }
+        if (got == detail::RxBatch::Fill::kError) {
+          ++counters_.io_errors;
+          return PortStatus::kIoError;
         }
       }
-      const unsigned i = rx_pos_++;
-      msghdr& msg = rx_msgs_[i].msg_hdr;
-      const canfd_frame& cfd = rx_cf_[i];
-      const auto n = static_cast<ssize_t>(rx_msgs_[i].msg_len);
+      const unsigned i = rx_.take();
+      msghdr& msg = rx_.header(i);
+      const canfd_frame& cfd = rx_.frame(i);
+      const auto n = static_cast<ssize_t>(rx_.length(i));
       counters_.rx_overflow += new_drops(msg, last_data_drops_);
 
       const auto size = static_cast<std::size_t>(n);
@@ -640,42 +644,6 @@ class SocketCanPort final : public CanPort {
     return added;
   }
 
-  // One recvmmsg on the data socket into the batch; kOk when it holds at least one frame.
-  [[nodiscard]] PortStatus refill() {
-    rx_pos_ = 0U;
-    rx_count_ = 0U;
-    for (unsigned i = 0U; i < kRxBatch; ++i) {
-      rx_iov_[i] = iovec{&rx_cf_[i], sizeof(canfd_frame)};
-      msghdr& m = rx_msgs_[i].msg_hdr;
-      m = msghdr{};
-      m.msg_iov = &rx_iov_[i];
-      m.msg_iovlen = 1U;
-      // Room for the SO_RXQ_OVFL drop counter, the only ancillary data this socket asks for.
-      m.msg_control = rx_control_[i].bytes;
-      m.msg_controllen = sizeof(rx_control_[i].bytes);
-      rx_msgs_[i].msg_len = 0U;
-    }
-    for (;;) {
-      const int n = ::recvmmsg(data_fd_, rx_msgs_.data(), kRxBatch, MSG_DONTWAIT, nullptr);
-      if (n > 0) {
-        rx_count_ = static_cast<unsigned>(n);
-        return PortStatus::kOk;
-      }
-      if (n == 0) {
-        return PortStatus::kWouldBlock;
-      }
-      const int err = errno;
-      if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
-        return PortStatus::kWouldBlock;
-      }
-      if (err == EINTR) {
-        continue;
-      }
-      ++counters_.io_errors;
-      return PortStatus::kIoError;
-    }
-  }
-
   int data_fd_;
   int err_fd_;
   bool fd_capable_;
@@ -689,15 +657,7 @@ class SocketCanPort final : public CanPort {
   bool resync_wanted_{false};
   std::int64_t last_resync_ns_{0};
   std::uint32_t netlink_seq_{0U};
-  struct alignas(cmsghdr) Control {
-    unsigned char bytes[CMSG_SPACE(sizeof(std::uint32_t))];
-  };
-  std::array<canfd_frame, kRxBatch> rx_cf_{};
-  std::array<iovec, kRxBatch> rx_iov_{};
-  std::array<mmsghdr, kRxBatch> rx_msgs_{};
-  std::array<Control, kRxBatch> rx_control_{};
-  unsigned rx_pos_{0U};
-  unsigned rx_count_{0U};
+  detail::RxBatch rx_{};
 };
 
 // Opens, configures and binds one raw socket; on failure fills *error and returns -1.

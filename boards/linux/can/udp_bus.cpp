@@ -17,7 +17,7 @@
 //
 // Threading: one port is used by one thread at a time; different ports of the same bus are
 // independent sockets and may live in different threads.
-// Allocation: only in open_udp_bus(). send() is one syscall. receive() takes up to kRxBatch
+// Allocation: only in open_udp_bus(). send() is one syscall. receive() takes up to 16
 // datagrams per syscall (recvmmsg) into the port's own buffer and hands them out one per call,
 // dropping its own, invalid and filtered ones (at most kMaxSkippedPerReceive per call): a
 // node that drains 4-8 frames a cycle from a bus that also loops its own frames back made
@@ -41,6 +41,7 @@
 #include <utility>
 
 #include "can/can_backends.hpp"
+#include "can/rx_batch.hpp"
 #include "can/udp_socket.hpp"
 
 namespace cdli::can {
@@ -64,7 +65,6 @@ static_assert(sizeof(canfd_frame) == 72U, "one datagram is one 72-byte struct ca
 // Bounds the datagrams one receive() may drop (own, foreign, malformed, filtered) before it
 // returns kWouldBlock, so a flood cannot stretch a control cycle; same policy as SocketCAN.
 constexpr int kMaxSkippedPerReceive = 32;
-constexpr unsigned kRxBatch = 16U;
 
 // How long a receiver may stall without loss depends on the granted receive buffer (read back
 // in open, see detail::udp_rcvbuf_bytes()): each datagram costs about 830 bytes of it (measured:
@@ -203,16 +203,20 @@ class UdpPort final : public CanPort {
     // Our own frames count as skipped too: a node that sends a burst would otherwise read
     // them all back in one call.
     for (int skipped = 0; skipped < kMaxSkippedPerReceive; ++skipped) {
-      if (rx_pos_ == rx_count_) {
-        const PortStatus st = refill();
-        if (st != PortStatus::kOk) {
-          return st;
+      if (rx_.empty()) {
+        const detail::RxBatch::Fill got = rx_.refill(rx_fd_, MSG_TRUNC, true);
+        if (got == detail::RxBatch::Fill::kEmpty) {
+          return PortStatus::kWouldBlock;
+        }
+        if (got == detail::RxBatch::Fill::kError) {
+          ++counters_.io_errors;
+          return PortStatus::kIoError;
         }
       }
-      const unsigned i = rx_pos_++;
-      account_drops(rx_msgs_[i].msg_hdr);
-      const sockaddr_in& src = rx_src_[i];
-      const socklen_t src_len = rx_msgs_[i].msg_hdr.msg_namelen;
+      const unsigned i = rx_.take();
+      account_drops(rx_.header(i));
+      const sockaddr_in& src = rx_.source(i);
+      const socklen_t src_len = rx_.header(i).msg_namelen;
       const bool from_ipv4 = (src_len >= sizeof(src)) && (src.sin_family == AF_INET);
       if (from_ipv4 && (src.sin_addr.s_addr == self_.sin_addr.s_addr) && (src.sin_port == self_.sin_port)) {
         continue;  // our own frame, looped back by the group
@@ -220,12 +224,12 @@ class UdpPort final : public CanPort {
       // Only loopback senders belong to this bus (TTL 0); anything else is foreign.
       const bool from_loopback = from_ipv4 && ((ntohl(src.sin_addr.s_addr) >> 24U) == 127U);
       // MSG_TRUNC makes msg_len the real datagram size, so oversized ones are seen.
-      if (!from_loopback || (rx_msgs_[i].msg_len != static_cast<unsigned>(sizeof(canfd_frame)))) {
+      if (!from_loopback || (rx_.length(i) != static_cast<unsigned>(sizeof(canfd_frame)))) {
         ++counters_.rx_invalid;
         continue;
       }
       Frame f;
-      if (!decode(rx_cf_[i], f)) {
+      if (!decode(rx_.frame(i), f)) {
         ++counters_.rx_invalid;
         continue;
       }
@@ -268,43 +272,6 @@ class UdpPort final : public CanPort {
     }
   }
 
-  // One recvmmsg into the batch buffers; kOk when it holds at least one datagram.
-  [[nodiscard]] PortStatus refill() {
-    rx_pos_ = 0U;
-    rx_count_ = 0U;
-    for (unsigned i = 0U; i < kRxBatch; ++i) {
-      rx_iov_[i] = iovec{&rx_cf_[i], sizeof(canfd_frame)};
-      msghdr& m = rx_msgs_[i].msg_hdr;
-      m = msghdr{};
-      m.msg_name = &rx_src_[i];
-      m.msg_namelen = sizeof(sockaddr_in);
-      m.msg_iov = &rx_iov_[i];
-      m.msg_iovlen = 1U;
-      m.msg_control = rx_control_[i].bytes;
-      m.msg_controllen = sizeof(rx_control_[i].bytes);
-      rx_msgs_[i].msg_len = 0U;
-    }
-    for (;;) {
-      const int n = ::recvmmsg(rx_fd_, rx_msgs_.data(), kRxBatch, MSG_DONTWAIT | MSG_TRUNC, nullptr);
-      if (n > 0) {
-        rx_count_ = static_cast<unsigned>(n);
-        return PortStatus::kOk;
-      }
-      if (n == 0) {
-        return PortStatus::kWouldBlock;
-      }
-      const int err = errno;
-      if ((err == EAGAIN) || (err == EWOULDBLOCK)) {
-        return PortStatus::kWouldBlock;
-      }
-      if (err == EINTR) {
-        continue;
-      }
-      ++counters_.io_errors;
-      return PortStatus::kIoError;
-    }
-  }
-
   int rx_fd_;
   int tx_fd_;
   sockaddr_in group_;
@@ -314,16 +281,7 @@ class UdpPort final : public CanPort {
   FilterSet filters_{};
   std::uint32_t last_drops_{0U};
   PortCounters counters_{};
-  std::array<canfd_frame, kRxBatch> rx_cf_{};
-  std::array<sockaddr_in, kRxBatch> rx_src_{};
-  std::array<iovec, kRxBatch> rx_iov_{};
-  std::array<mmsghdr, kRxBatch> rx_msgs_{};
-  struct alignas(cmsghdr) Control {
-    unsigned char bytes[CMSG_SPACE(sizeof(std::uint32_t))];
-  };
-  std::array<Control, kRxBatch> rx_control_{};
-  unsigned rx_pos_{0U};
-  unsigned rx_count_{0U};
+  detail::RxBatch rx_{};
 };
 
 OpenResult fail(const std::string& where, std::string_view what) {
