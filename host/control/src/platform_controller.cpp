@@ -124,9 +124,10 @@ void PlatformController::limits(const Vec6& twist, const Wrench& h_a_G, double d
     tilt_stop_(i) =
         target > tilt_stop_(i) ? std::min(target, tilt_stop_(i) + ds) : std::max(target, tilt_stop_(i) - ds);
     if (outward) m_wall(i) -= tilt_stop_(i) * m_turn(i);
-    if ((a > lim_in || tilt_stop_(i) > 0.0) && side * w(i) > 0.0) m_wall(i) -= L.wall_damping_Nm_s_rad * w(i);
+    const bool walled = a > lim_in || tilt_stop_(i) > 0.0;
+    if (walled && side * w(i) > 0.0) m_wall(i) -= L.wall_damping_Nm_s_rad * w(i);
     if (a > lim_in) m_wall(i) -= side * L.wall_stiffness_Nm_rad * (a - lim_in);
-    if (a > lim_in || tilt_stop_(i) > 0.0) out_.flags |= kFlagSoftWall;
+    if (walled) out_.flags |= kFlagSoftWall;
   }
   h_o.head<3>() += f_wall;
   h_o.tail<3>() += m_wall;
